@@ -1,0 +1,35 @@
+# Two commands for a new user: `make demo` and `make test`. Both create .venv when missing.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+
+.PHONY: setup test demo lint gaits bench clean
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@$(PY) -c 'import sys; assert sys.version_info >= (3, 11), "firmware-tools needs Python >= 3.11"'
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	@touch $(STAMP)
+
+setup: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+demo: $(STAMP)
+	$(VENV)/bin/firmware-tools demo
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+# Regenerate the hand-made starting gaits (the trots) from their foot paths.
+gaits: $(STAMP)
+	$(VENV)/bin/firmware-tools trot --event sprint --out gaits/trot-sprint.yaml
+	$(VENV)/bin/firmware-tools trot --event rotation --out gaits/trot-rotation.yaml
+
+bench: $(STAMP)
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) .pytest_cache build *.egg-info

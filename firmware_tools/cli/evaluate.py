@@ -1,0 +1,60 @@
+"""``firmware-tools evaluate GAIT.yaml``: score a gait on the reference simulator."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from firmware_tools.cli import add_robot_option
+from firmware_tools.fitness import FITNESSES
+from firmware_tools.gait import EVENTS, load_gait
+from firmware_tools.robot import load_robot
+from firmware_tools.sim import Evaluation, simulate
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "evaluate",
+        help="score a gait table (SPEC §5-§6b)",
+        description="Simulate one cycle of a gait table and print its score. Exits 0 whenever "
+        "the file was read, whatever the score; 2 with one line for a bad file.",
+    )
+    p.add_argument("gait", metavar="GAIT.yaml", help="gait table to evaluate")
+    add_robot_option(p)
+    p.add_argument("--event", choices=EVENTS, help="score as this event (default: the file's)")
+    p.add_argument("--fitness", choices=FITNESSES, default="grounded",
+                   help="grounded (SPEC §6b, default) or the report's (§6)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    gait = load_gait(args.gait, robot)
+    ev = simulate(gait, robot, event=args.event, fitness=args.fitness)
+    if args.json:
+        print(json.dumps(evaluation_json(ev, gait.name)))
+    else:
+        print(format_evaluation(ev, gait.name))
+    return 0
+
+
+def evaluation_json(ev: Evaluation, name: str | None = None) -> dict:
+    out = {"gait": name, **ev.to_dict()}
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in out.items()}
+
+
+def format_evaluation(ev: Evaluation, name: str) -> str:
+    unit = "m/s" if ev.event == "sprint" else "rad/s"
+    if not ev.valid:
+        return (f"{name}: INVALID ({ev.reason}) after {ev.cycle_time:.3f} s "
+                f"[{ev.event}, {ev.fitness} fitness]")
+    return (
+        f"{name}: score {ev.score:+.4f} [{ev.event}, {ev.fitness} fitness]  "
+        f"speed {ev.speed:.4f} {unit}  cycle {ev.cycle_time:.3f} s  "
+        f"penalty {ev.penalty:.3f} (stability {ev.stability_penalty:.3f}, "
+        f"ground {ev.ground_penalty:.3f})  max level {ev.max_level * 1000:.2f} mm  "
+        f"max slip {ev.max_slip * 1000:.2f} mm"
+    )

@@ -1,0 +1,54 @@
+"""``firmware-tools trot``: make the hand-made starting trot for an event (by IK)."""
+
+from __future__ import annotations
+
+import argparse
+
+from firmware_tools.cli import add_robot_option
+from firmware_tools.cli.evaluate import format_evaluation
+from firmware_tools.gait import EVENTS
+from firmware_tools.robot import load_robot
+from firmware_tools.sim import simulate
+from firmware_tools.templates import trot_gait
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "trot",
+        help="make a starting trot gait from a simple foot path (IK)",
+        description="Build a trot from a foot path in the robot frame (stance stroke cut "
+        "into --stance moves, then lift, carry, put down) and write it as a gait table.",
+    )
+    p.add_argument("--event", choices=EVENTS, default="sprint")
+    p.add_argument("--out", required=True, metavar="GAIT.yaml")
+    add_robot_option(p)
+    p.add_argument("--stride", type=float, default=0.02, help="stance stroke length, m (0.02)")
+    p.add_argument("--reach", type=float, default=0.08,
+                   help="neutral foot distance from the hip in the leg frame, m (0.08)")
+    p.add_argument("--height", type=float, default=0.12, help="body height over the feet, m")
+    p.add_argument("--lift", type=float, default=0.02, help="swing foot lift, m (0.02)")
+    p.add_argument("--stance", type=int, default=4, help="moves in the stance stroke (4)")
+    p.add_argument("--name", help="gait name (default trot-EVENT)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from firmware_tools.errors import UserError
+
+    if args.stance < 1:
+        raise UserError(f"--stance must be at least 1, got {args.stance}")
+    robot = load_robot(args.robot)
+    gait = trot_gait(robot, args.event, args.stride, args.reach, args.height, args.lift,
+                     args.stance, args.name)
+    ev = simulate(gait, robot)
+    gait = gait.with_waypoints(gait.waypoints, evaluation=_eval_record(ev))
+    gait.save(args.out)
+    print(f"wrote {args.out}")
+    print(format_evaluation(ev, gait.name))
+    return 0
+
+
+def _eval_record(ev: object) -> dict:
+    from firmware_tools.cli.evaluate import evaluation_json
+
+    return {k: v for k, v in evaluation_json(ev).items() if k != "gait"}

@@ -1,0 +1,175 @@
+"""The fitness rules of SPEC §6 and §6b: validity, stability, level, slip, speed.
+
+The per-step rules are written once, in plain loops over the four feet that
+numba also compiles, so the reference simulator and the batched evaluator
+apply literally the same rules. Speeds come from the waypoints (numpy,
+batched over any leading shape).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+FITNESSES = ("grounded", "report")
+
+# ------------------------------------------------------------------ per step
+
+
+def swing_foot_below(z: np.ndarray, grounded: np.ndarray, z_tol: float) -> int:
+    """Validity (§6): index of a swing foot lower than the highest grounded foot by
+    more than ``z_tol``, or -1 when the state is valid."""
+    z_hi = -math.inf
+    for leg in range(4):
+        if grounded[leg] and z[leg] > z_hi:
+            z_hi = z[leg]
+    if z_hi == -math.inf:
+        return -1
+    for leg in range(4):
+        if not grounded[leg] and z[leg] < z_hi - z_tol:
+            return leg
+    return -1
+
+
+def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    dx, dy = bx - ax, by - ay
+    len2 = dx * dx + dy * dy
+    t = 0.0
+    if len2 > 0.0:
+        t = ((px - ax) * dx + (py - ay) * dy) / len2
+        t = min(1.0, max(0.0, t))
+    ex, ey = ax + t * dx - px, ay + t * dy - py
+    return math.sqrt(ex * ex + ey * ey)
+
+
+def _in_triangle(px: float, py: float, ax: float, ay: float, bx: float, by: float,
+                 cx: float, cy: float) -> bool:
+    d1 = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+    d2 = (cx - bx) * (py - by) - (cy - by) * (px - bx)
+    d3 = (ax - cx) * (py - cy) - (ay - cy) * (px - cx)
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    if area == 0.0:
+        return False  # degenerate: the segments handle it
+    has_neg = d1 < 0.0 or d2 < 0.0 or d3 < 0.0
+    has_pos = d1 > 0.0 or d2 > 0.0 or d3 > 0.0
+    return not (has_neg and has_pos)
+
+
+def support_distance(cx: float, cy: float, x: np.ndarray, y: np.ndarray,
+                     grounded: np.ndarray) -> float:
+    """``d_CG`` of §6 on the xy plane: distance from the CG to the support.
+
+    Fewer than 2 grounded feet: infinite. Two: distance to the *line* through
+    them (the report's stability line). Three or four: 0 inside their convex
+    hull, else the distance to it. (The hull of a point set is the union of its
+    triangles, and its boundary lies on segments between its points.)
+    """
+    idx = np.empty(4, dtype=np.int64)
+    n = 0
+    for leg in range(4):
+        if grounded[leg]:
+            idx[n] = leg
+            n += 1
+    if n < 2:
+        return math.inf
+    if n == 2:
+        ax, ay, bx, by = x[idx[0]], y[idx[0]], x[idx[1]], y[idx[1]]
+        dx, dy = bx - ax, by - ay
+        norm = math.sqrt(dx * dx + dy * dy)
+        if norm == 0.0:
+            return math.sqrt((cx - ax) ** 2 + (cy - ay) ** 2)
+        return abs(dx * (cy - ay) - dy * (cx - ax)) / norm
+    for a in range(n):
+        for b in range(a + 1, n):
+            for c in range(b + 1, n):
+                ia, ib, ic = idx[a], idx[b], idx[c]
+                if _in_triangle(cx, cy, x[ia], y[ia], x[ib], y[ib], x[ic], y[ic]):
+                    return 0.0
+    best = math.inf
+    for a in range(n):
+        for b in range(a + 1, n):
+            ia, ib = idx[a], idx[b]
+            d = _segment_distance(cx, cy, x[ia], y[ia], x[ib], y[ib])
+            if d < best:
+                best = d
+    return best
+
+
+def stability_penalty(d: float, d_zs: float, r_e: float, dt: float) -> float:
+    """§6: 0 inside the stability zone, ``10·dt`` within the foot radius, ``20·dt`` beyond."""
+    if d < d_zs:
+        return 0.0
+    if d < r_e:
+        return 10.0 * dt
+    return 20.0 * dt
+
+
+def ground_level(z: np.ndarray, grounded: np.ndarray) -> float:
+    """§6b ``level``: highest minus lowest grounded foot (0 with fewer than 2)."""
+    lo, hi, n = math.inf, -math.inf, 0
+    for leg in range(4):
+        if grounded[leg]:
+            n += 1
+            lo = min(lo, z[leg])
+            hi = max(hi, z[leg])
+    return hi - lo if n >= 2 else 0.0
+
+
+def ground_slip(x: np.ndarray, y: np.ndarray, grounded: np.ndarray, ref: np.ndarray,
+                together: np.ndarray) -> float:
+    """§6b ``slip``, updating the pair state in place.
+
+    ``together[a, b]``: feet a and b have been grounded together without a break
+    since the checked step where ``ref[a, b]`` (their horizontal distance) was
+    taken. Returns the largest change of a pair's distance since then.
+    """
+    worst = 0.0
+    for a in range(4):
+        for b in range(a + 1, 4):
+            if grounded[a] and grounded[b]:
+                d = math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+                if together[a, b]:
+                    s = abs(d - ref[a, b])
+                    if s > worst:
+                        worst = s
+                else:
+                    together[a, b] = True
+                    ref[a, b] = d
+            else:
+                together[a, b] = False
+    return worst
+
+
+# ------------------------------------------------------------------- speeds
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap to (-π, π]."""
+    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2 * math.pi)
+
+
+def stance_travel(feet_wp: np.ndarray, rp: np.ndarray, event: str) -> np.ndarray:
+    """Per-leg stance travel (§6) from robot-frame waypoint feet (..., 4, K, 3) -> (..., 4).
+
+    Sprint: sum over stance moves of ``-(x[i+1] - x[i])`` (metres). Rotation: the
+    same with the foot's yaw about O, each difference wrapped to (-π, π] (radians).
+    """
+    rp = np.asarray(rp, dtype=bool)
+    nxt = np.roll(np.arange(rp.shape[0]), -1)
+    stance = rp & rp[nxt]
+    if event == "sprint":
+        delta = feet_wp[..., nxt, 0] - feet_wp[..., 0]
+    elif event == "rotation":
+        yaw = np.arctan2(feet_wp[..., 1], feet_wp[..., 0])
+        delta = wrap_angle(yaw[..., nxt] - yaw)
+    else:
+        raise ValueError(f"unknown event {event!r}")
+    return -(delta * stance).sum(axis=-1)
+
+
+def group_speed(travel: np.ndarray, cycle_time: np.ndarray | float) -> np.ndarray:
+    """``(D_A + D_B) / T`` with ``D_A``, ``D_B`` each group's mean stance travel."""
+    d_a = (travel[..., 0] + travel[..., 3]) / 2.0
+    d_b = (travel[..., 1] + travel[..., 2]) / 2.0
+    return (d_a + d_b) / cycle_time

@@ -1,0 +1,264 @@
+"""GaitTable: the joint-space gait file (SPEC §4), its validation and atomic save.
+
+A gait is, per leg, K cyclic waypoints ``(q1, q2, q3)`` and one shared list of
+K support flags ``rp`` (True = foot on the ground). Files look like::
+
+    format: firmware-tools/gait@1
+    name: trot-sprint
+    event: sprint
+    rp: [true, true, false, false]
+    legs: {FL: [[q1, q2, q3], ...], FR: ..., RL: ..., RR: ...}
+    robot: {name: default, sha256: ...}     # optional, checked when present
+    provenance: {...}                       # optional
+    evaluation: {...}                       # optional
+
+Extra top-level keys are kept as they are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from firmware_tools import JOINTS, LEGS
+from firmware_tools.errors import FileFormatError
+from firmware_tools.fileio import atomic_write_text, dump_yaml, load_yaml
+from firmware_tools.robot import RobotDescription
+from firmware_tools.schema import Reader, _kind
+
+GAIT_FORMAT = "firmware-tools/gait@1"
+EVENTS = ("sprint", "rotation")
+_KNOWN = ("format", "name", "event", "rp", "legs", "robot", "provenance", "evaluation")
+
+
+def stance_run(rp: Sequence[bool]) -> tuple[int, int]:
+    """``(s0, s1)``: first and last index of the single cyclic run of True in ``rp``.
+
+    Raises ValueError (with the reason) unless there is exactly one cyclic run of
+    True, of at least two entries, and at least one False (a swing phase).
+    """
+    k = len(rp)
+    flags = [bool(v) for v in rp]
+    starts = [i for i in range(k) if flags[i] and not flags[i - 1]]
+    if all(flags):
+        raise ValueError("needs at least one false (a swing phase)")
+    if not starts:
+        raise ValueError("needs a run of true (a support phase)")
+    if len(starts) > 1:
+        raise ValueError(f"must hold exactly one cyclic run of true, found {len(starts)}")
+    s0 = starts[0]
+    n = 0
+    while flags[(s0 + n) % k]:
+        n += 1
+    if n < 2:
+        raise ValueError("its run of true must hold at least two entries (one stance move)")
+    return s0, (s0 + n - 1) % k
+
+
+@dataclass(frozen=True)
+class GaitTable:
+    """One gait: waypoints shaped (leg, waypoint, joint) = (4, K, 3), radians."""
+
+    name: str
+    event: str
+    rp: tuple[bool, ...]
+    waypoints: np.ndarray
+    robot: dict[str, Any] | None = None
+    provenance: dict[str, Any] | None = None
+    evaluation: dict[str, Any] | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+    source: Path | None = field(default=None, compare=False)
+
+    @property
+    def K(self) -> int:  # noqa: N802 - the SPEC's name
+        return len(self.rp)
+
+    @property
+    def s0(self) -> int:
+        return stance_run(self.rp)[0]
+
+    @property
+    def s1(self) -> int:
+        return stance_run(self.rp)[1]
+
+    @property
+    def rp_array(self) -> np.ndarray:
+        return np.array(self.rp, dtype=bool)
+
+    def stance_moves(self) -> list[int]:
+        """Indices ``i`` whose move ``i -> i+1`` (cyclic) is a stance move."""
+        k = self.K
+        return [i for i in range(k) if self.rp[i] and self.rp[(i + 1) % k]]
+
+    def with_waypoints(self, waypoints: np.ndarray, **changes: Any) -> GaitTable:
+        """A copy with other waypoints (and any other field changed)."""
+        return replace(self, waypoints=np.array(waypoints, dtype=float), **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "format": GAIT_FORMAT,
+            "name": self.name,
+            "event": self.event,
+            "rp": [bool(v) for v in self.rp],
+            "legs": {
+                leg: [[float(v) for v in wp] for wp in self.waypoints[i]]
+                for i, leg in enumerate(LEGS)
+            },
+        }
+        for key in ("robot", "provenance", "evaluation"):
+            value = getattr(self, key)
+            if value is not None:
+                out[key] = value
+        out.update(self.extra)
+        return out
+
+    def save(self, path: str | Path) -> Path:
+        """Write the table atomically (temp file + rename)."""
+        return atomic_write_text(path, dump_yaml(self.to_dict()))
+
+
+def gait_from_dict(
+    data: Any,
+    path: str | Path | None = None,
+    robot: RobotDescription | None = None,
+) -> GaitTable:
+    """Validate parsed YAML as a gait table; with ``robot``, check limits and hash too."""
+    r = Reader(path)
+    data = r.mapping(data, None)
+    fmt = r.key(data, "format", None)
+    if fmt != GAIT_FORMAT:
+        raise r.fail("format", f"expected {GAIT_FORMAT!r}, got {fmt!r}")
+    name = r.string(r.key(data, "name", None), "name")
+    event = r.key(data, "event", None)
+    if event not in EVENTS:
+        raise r.fail("event", f"must be one of {', '.join(EVENTS)}, got {event!r}")
+    rp = _read_rp(r, r.key(data, "rp", None))
+    waypoints = _read_legs(r, r.key(data, "legs", None), len(rp))
+    try:
+        stance_run(rp)
+    except ValueError as exc:
+        raise r.fail("rp", f"{exc} (got {[bool(v) for v in rp]})") from None
+    optional = {}
+    for key in ("robot", "provenance", "evaluation"):
+        if key in data and data[key] is not None:
+            optional[key] = dict(r.mapping(data[key], key))
+    if "robot" in optional:
+        ref = optional["robot"]
+        for k in ("name", "sha256"):
+            r.string(r.key(ref, k, "robot"), f"robot.{k}")
+    gait = GaitTable(
+        name=name,
+        event=event,
+        rp=rp,
+        waypoints=waypoints,
+        extra={k: v for k, v in data.items() if k not in _KNOWN},
+        source=Path(path) if path else None,
+        **optional,
+    )
+    if robot is not None:
+        check_for_robot(gait, robot)
+    return gait
+
+
+def _read_rp(r: Reader, value: Any) -> tuple[bool, ...]:
+    if not isinstance(value, list) or not value:
+        raise r.fail("rp", f"must be a non-empty list of true/false, got {_kind(value)}")
+    for i, v in enumerate(value):
+        if not isinstance(v, bool):
+            raise r.fail(f"rp[{i}]", f"must be true or false, got {_kind(v)}")
+    return tuple(value)
+
+
+def _read_legs(r: Reader, value: Any, k_rp: int) -> np.ndarray:
+    legs = r.mapping(value, "legs")
+    r.only_keys(legs, LEGS, "legs")
+    rows: list[list[tuple[float, ...]]] = []
+    for leg in LEGS:
+        field_name = f"legs.{leg}"
+        wps = r.key(legs, leg, "legs")
+        if not isinstance(wps, list) or not wps:
+            raise r.fail(field_name, f"must be a non-empty list of waypoints, got {_kind(wps)}")
+        leg_rows = []
+        for i, wp in enumerate(wps):
+            where = f"{field_name}[{i}]"
+            if not isinstance(wp, list) or len(wp) != 3:
+                got = _kind(wp)
+                raise r.fail(where, f"must hold 3 numbers (q1, q2, q3), got {got} (ragged)")
+            leg_rows.append(tuple(r.number(v, f"{where}[{j}]") for j, v in enumerate(wp)))
+        if rows and len(leg_rows) != len(rows[0]):
+            raise r.fail(
+                field_name,
+                f"has {len(leg_rows)} waypoints but legs.{LEGS[0]} has {len(rows[0])} (ragged)",
+            )
+        rows.append(leg_rows)
+    k = len(rows[0])
+    if k != k_rp:
+        raise r.fail("rp", f"has {k_rp} entries but each leg has {k} waypoints")
+    return np.array(rows, dtype=float)
+
+
+def check_for_robot(gait: GaitTable, robot: RobotDescription) -> None:
+    """Refuse a gait made for another robot, or with a waypoint outside the joint limits."""
+    r = Reader(gait.source)
+    if gait.robot is not None and gait.robot.get("sha256") != robot.sha256:
+        raise r.fail(
+            "robot.sha256",
+            f"made for robot {gait.robot.get('name')!r} ({str(gait.robot.get('sha256'))[:12]}…), "
+            f"not the robot in use {robot.name!r} ({robot.sha256[:12]}…)",
+        )
+    lo, hi = robot.q_min_array, robot.q_max_array
+    bad = (gait.waypoints < lo) | (gait.waypoints > hi)
+    if np.any(bad):
+        leg, i, j = (int(v) for v in np.argwhere(bad)[0])
+        value = float(gait.waypoints[leg, i, j])
+        raise r.fail(
+            f"legs.{LEGS[leg]}[{i}][{j}]",
+            f"{JOINTS[j]} = {value} outside its joint limits [{lo[j]}, {hi[j]}]",
+        )
+
+
+def load_gait(path: str | Path, robot: RobotDescription | None = None) -> GaitTable:
+    """Read and validate a gait file (with ``robot``: its limits and hash too)."""
+    return gait_from_dict(load_yaml(path), path, robot)
+
+
+def make_gait(
+    name: str,
+    event: str,
+    rp: Sequence[bool],
+    waypoints: np.ndarray,
+    robot: RobotDescription | None = None,
+    **optional: Mapping[str, Any],
+) -> GaitTable:
+    """Build a gait in code, validated exactly as a file would be."""
+    data = {
+        "format": GAIT_FORMAT,
+        "name": name,
+        "event": event,
+        "rp": [bool(v) for v in rp],
+        "legs": {
+            leg: [[float(v) for v in wp] for wp in np.asarray(waypoints)[i]]
+            for i, leg in enumerate(LEGS)
+        },
+    }
+    if robot is not None:
+        data["robot"] = robot.reference()
+    data.update({k: dict(v) for k, v in optional.items()})
+    return gait_from_dict(data, None, robot)
+
+
+__all__ = [
+    "EVENTS",
+    "GAIT_FORMAT",
+    "FileFormatError",
+    "GaitTable",
+    "check_for_robot",
+    "gait_from_dict",
+    "load_gait",
+    "make_gait",
+    "stance_run",
+]

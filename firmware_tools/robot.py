@@ -1,0 +1,218 @@
+"""RobotDescription: the robot's geometry, masses, motor model and tolerances (SPEC §1).
+
+Robot configuration lives in YAML apart from code (``gaits/robot.yaml`` is the
+default robot of SPEC §1); every command takes ``--robot FILE``. The
+description has a stable content hash that gait tables and calibrations
+record, so a file made for one robot is refused on another.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from firmware_tools import LEGS
+from firmware_tools.errors import FileFormatError
+from firmware_tools.fileio import load_yaml
+from firmware_tools.schema import Reader
+
+ROBOT_FORMAT = "firmware-tools/robot@1"
+
+#: Diagonal groups of SPEC §1: 0 = group A {FL, RR}, 1 = group B {FR, RL}.
+GROUP = np.array([0, 1, 1, 0], dtype=np.int64)
+
+#: Where the default robot lives: the repo's ``gaits/`` folder (override with
+#: the environment variable ``FIRMWARE_TOOLS_ROBOT``).
+REPO_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_ROBOT_PATH = REPO_ROOT / "gaits" / "robot.yaml"
+
+# Field layout of the YAML file: section -> keys (SPEC §1 names).
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "geometry": ("l1", "l2", "l3", "r1", "r2", "alpha"),
+    "mass": ("m_body", "m_motor"),
+    "motor": ("v_m", "q_min", "q_max"),
+    "contact": ("r_e", "d_zs", "z_tol", "level_tol", "slip_tol"),
+    "simulation": ("dt", "t_max"),
+}
+# Sections later layers add (servo map, actuator model, ...): kept and hashed as given.
+_OPEN_SECTIONS = ("servos", "actuator", "runtime")
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """Everything the model needs to know about one robot (SI units, radians)."""
+
+    name: str
+    l1: float
+    l2: float
+    l3: float
+    r1: float
+    r2: float
+    alpha: float
+    m_body: float
+    m_motor: float
+    v_m: float
+    q_min: tuple[float, float, float]
+    q_max: tuple[float, float, float]
+    r_e: float
+    d_zs: float
+    z_tol: float
+    level_tol: float
+    slip_tol: float
+    dt: float
+    t_max: float
+    extra: dict[str, Any] = field(default_factory=dict, compare=False)
+    source: Path | None = field(default=None, compare=False)
+
+    # ----------------------------------------------------------------- frames
+    @cached_property
+    def mounts(self) -> np.ndarray:
+        """Hip mount ``M_L`` of each leg in the robot frame, shape (4, 3)."""
+        sx = np.array([1.0, 1.0, -1.0, -1.0])
+        sy = np.array([1.0, -1.0, 1.0, -1.0])
+        return np.stack([sx * self.r1, sy * self.r2, np.zeros(4)], axis=-1)
+
+    @cached_property
+    def yaws(self) -> np.ndarray:
+        """Leg-frame yaw ``ψ_L`` about z, shape (4,)."""
+        a = self.alpha
+        return np.array([a, -a, math.pi - a, -(math.pi - a)])
+
+    @cached_property
+    def rotations(self) -> np.ndarray:
+        """``Rz(ψ_L)`` per leg, shape (4, 3, 3)."""
+        c, s = np.cos(self.yaws), np.sin(self.yaws)
+        r = np.zeros((4, 3, 3))
+        r[:, 0, 0], r[:, 0, 1] = c, -s
+        r[:, 1, 0], r[:, 1, 1] = s, c
+        r[:, 2, 2] = 1.0
+        return r
+
+    @cached_property
+    def transforms(self) -> np.ndarray:
+        """Homogeneous leg -> robot transform per leg, shape (4, 4, 4)."""
+        t = np.zeros((4, 4, 4))
+        t[:, :3, :3] = self.rotations
+        t[:, :3, 3] = self.mounts
+        t[:, 3, 3] = 1.0
+        return t
+
+    @property
+    def q_min_array(self) -> np.ndarray:
+        return np.array(self.q_min)
+
+    @property
+    def q_max_array(self) -> np.ndarray:
+        return np.array(self.q_max)
+
+    @property
+    def total_mass(self) -> float:
+        return self.m_body + 12 * self.m_motor
+
+    # ------------------------------------------------------------------- hash
+    def canonical(self) -> dict[str, Any]:
+        """The canonical form: every model value, sections in a fixed order (no name)."""
+        out: dict[str, Any] = {"format": ROBOT_FORMAT}
+        for section, keys in _SECTIONS.items():
+            out[section] = {k: _canon(getattr(self, k)) for k in keys}
+        for section in _OPEN_SECTIONS:
+            if section in self.extra:
+                out[section] = _canon(self.extra[section])
+        return out
+
+    @cached_property
+    def sha256(self) -> str:
+        """sha256 of the canonical form as compact sorted JSON: stable across formatting."""
+        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    def reference(self) -> dict[str, str]:
+        """What a gait table or calibration records about the robot it was made for."""
+        return {"name": self.name, "sha256": self.sha256}
+
+    def to_yaml_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"format": ROBOT_FORMAT, "name": self.name}
+        out.update({k: v for k, v in self.canonical().items() if k != "format"})
+        return out
+
+
+def _canon(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _canon(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canon(v) for v in value]
+    if isinstance(value, (bool, str)) or value is None:
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    return str(value)
+
+
+def robot_from_dict(data: Any, path: str | Path | None = None) -> RobotDescription:
+    """Build and validate a description from parsed YAML; errors name the field."""
+    r = Reader(path)
+    data = r.mapping(data, None)
+    r.only_keys(data, ("format", "name", *_SECTIONS, *_OPEN_SECTIONS), None)
+    fmt = r.key(data, "format", None)
+    if fmt != ROBOT_FORMAT:
+        raise r.fail("format", f"expected {ROBOT_FORMAT!r}, got {fmt!r}")
+    values: dict[str, Any] = {"name": r.string(r.key(data, "name", None), "name")}
+    for section, keys in _SECTIONS.items():
+        sec = r.mapping(r.key(data, section, None), section)
+        r.only_keys(sec, keys, section)
+        for k in keys:
+            raw = r.key(sec, k, section)
+            where = f"{section}.{k}"
+            if k in ("q_min", "q_max"):
+                values[k] = r.vector(raw, where, 3)
+            elif k == "alpha":
+                values[k] = r.number(raw, where)
+            else:
+                values[k] = r.number(raw, where, positive=k not in ("z_tol",), non_negative=True)
+    extra = {s: data[s] for s in _OPEN_SECTIONS if s in data}
+    for s, v in extra.items():
+        r.mapping(v, s)
+    _check_consistency(r, values)
+    return RobotDescription(**values, extra=extra, source=Path(path) if path else None)
+
+
+def _check_consistency(r: Reader, v: dict[str, Any]) -> None:
+    for j, (lo, hi) in enumerate(zip(v["q_min"], v["q_max"], strict=True)):
+        if not lo < hi:
+            raise r.fail(f"motor.q_min[{j}]", f"must be below motor.q_max[{j}] ({lo} >= {hi})")
+    if not v["d_zs"] < v["r_e"]:
+        raise r.fail("contact.d_zs", f"must be below contact.r_e (SPEC §4.1), got {v['d_zs']}")
+    if not v["t_max"] > v["dt"]:
+        raise r.fail("simulation.t_max", "must be longer than simulation.dt")
+    if v["q_min"][2] < 0 or v["q_max"][2] > math.pi:
+        # The knee branch k = +1 gives q3 = acos(c3) in [0, pi]: outside it the
+        # IK could never return the joint values, so IK(FK(q)) = q would fail.
+        raise r.fail("motor.q_min[2]", "q3 limits must lie in [0, pi] (knee branch k = +1)")
+
+
+def load_robot(path: str | os.PathLike[str] | None = None) -> RobotDescription:
+    """Load a robot description; ``None`` means ``$FIRMWARE_TOOLS_ROBOT`` or the default."""
+    if path is None:
+        path = os.environ.get("FIRMWARE_TOOLS_ROBOT") or DEFAULT_ROBOT_PATH
+    p = Path(path)
+    if p.is_dir():
+        raise FileFormatError(p, None, "is a directory, expected a robot description YAML file")
+    return robot_from_dict(load_yaml(p), p)
+
+
+def leg_index(name: str) -> int:
+    """Index of a leg name in the fixed order FL, FR, RL, RR."""
+    try:
+        return LEGS.index(name)
+    except ValueError:
+        raise ValueError(f"unknown leg {name!r} (expected one of {', '.join(LEGS)})") from None

@@ -1,0 +1,164 @@
+"""The reference simulator: SPEC §5 time stepping and §6 / §6b fitness, step by step.
+
+This is the executable form of the SPEC, written for reading, one gait at a
+time. The batched evaluator (:mod:`firmware_tools.batch`) must agree with it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from firmware_tools import LEGS, kinematics
+from firmware_tools.engine import EngineEvent, GaitEngine
+from firmware_tools.fitness import (
+    FITNESSES,
+    ground_level,
+    ground_slip,
+    group_speed,
+    stability_penalty,
+    stance_travel,
+    support_distance,
+    swing_foot_below,
+)
+from firmware_tools.gait import EVENTS, GaitTable
+from firmware_tools.motor import clamp_target, motor_step, reached
+from firmware_tools.robot import RobotDescription
+
+REASON_SWING_BELOW = "swing foot below stance feet"
+REASON_DEAD = "cycle not complete within t_max"
+
+
+@dataclass
+class Evaluation:
+    """The result of one evaluation (SPEC §6): what ``evaluate --json`` prints.
+
+    ``score`` is None when not valid. For a gait that did not complete a valid
+    cycle, ``cycle_time`` is the simulated time when the evaluation stopped and
+    ``speed`` is 0.
+    """
+
+    event: str
+    fitness: str
+    valid: bool
+    score: float | None
+    speed: float
+    penalty: float
+    stability_penalty: float
+    ground_penalty: float
+    cycle_time: float
+    reason: str | None
+    max_level: float
+    max_slip: float
+    steps: int
+    report_score: float | None = None
+    grounded_score: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in asdict(self).items()}
+
+    @property
+    def score_value(self) -> float:
+        """The score as a number (``-inf`` when not valid), for sorting."""
+        return -math.inf if self.score is None else self.score
+
+
+@dataclass
+class StepRecord:
+    """One simulated step, for loggers (``simulate --log``) and tests."""
+
+    n: int
+    t: float
+    q: np.ndarray  # (4, 3) joints after the step
+    target: np.ndarray  # (4, 3) motor targets
+    k: np.ndarray  # (4,) target waypoint index
+    grounded: np.ndarray  # (4,)
+    feet: np.ndarray  # (4, 3) robot frame
+    cg: np.ndarray  # (3,)
+    support_distance: float
+    level: float
+    slip: float
+    events: list[EngineEvent] = field(default_factory=list)
+
+
+def simulate(
+    gait: GaitTable,
+    robot: RobotDescription,
+    event: str | None = None,
+    fitness: str = "grounded",
+    on_step: Callable[[StepRecord], None] | None = None,
+) -> Evaluation:
+    """Run one cycle of ``gait`` on the ideal-motor model and score it (SPEC §5-§6b)."""
+    event = event or gait.event
+    if event not in EVENTS:
+        raise ValueError(f"unknown event {event!r}")
+    if fitness not in FITNESSES:
+        raise ValueError(f"unknown fitness {fitness!r}")
+    W = gait.waypoints  # (4, K, 3)
+    rp = gait.rp_array
+    q_min, q_max = robot.q_min_array, robot.q_max_array
+    dt, max_step = robot.dt, robot.v_m * robot.dt
+
+    engine = GaitEngine(gait.rp)
+    legs = np.arange(4)
+    q = W[legs, engine.k].copy()
+    target = q.copy()
+    pair_ref = np.zeros((4, 4))
+    pair_together = np.zeros((4, 4), dtype=bool)
+    stab_pen = ground_pen = 0.0
+    max_level = max_slip = 0.0
+    n = 0
+
+    def stop(valid: bool, reason: str | None, t: float) -> Evaluation:
+        speed = 0.0
+        report = grounded = None
+        if valid:
+            travel = stance_travel(kinematics.waypoint_feet(W, robot), rp, event)
+            speed = float(group_speed(travel, t))
+            report = speed - stab_pen
+            grounded = report - ground_pen
+        score = grounded if fitness == "grounded" else report
+        penalty = stab_pen + (ground_pen if fitness == "grounded" else 0.0)
+        return Evaluation(event, fitness, valid, score, speed, penalty, stab_pen, ground_pen,
+                          t, reason, max_level, max_slip, n, report, grounded)
+
+    while True:
+        # 1-2. Snapshot, then legs that reached their targets move on (lift-offs gated).
+        events = engine.advance(reached(q, target))
+        moved = engine.moved()
+        target[moved] = clamp_target(W[legs[moved], engine.k[moved]], q_min, q_max)
+        # 3. Every motor takes one step.
+        q = motor_step(q, target, max_step)
+        n += 1
+        t = n * dt
+        # 4. Touch-down.
+        events += engine.touch_down(reached(q, target))
+        # 5. Checks on the new state.
+        grounded = engine.grounded
+        p = kinematics.feet(q, robot)
+        below = swing_foot_below(p[:, 2], grounded, robot.z_tol)
+        if below >= 0:
+            z_hi = float(p[grounded, 2].max())
+            depth = (z_hi - p[below, 2]) * 1000
+            return stop(False, f"{REASON_SWING_BELOW} ({LEGS[below]} {depth:.1f} mm below"
+                               f" at t = {t:.3f} s)", t)
+        c = kinematics.cg(q, robot)
+        d = support_distance(c[0], c[1], p[:, 0], p[:, 1], grounded)
+        stab_pen += stability_penalty(d, robot.d_zs, robot.r_e, dt)
+        level = ground_level(p[:, 2], grounded)
+        slip = ground_slip(p[:, 0], p[:, 1], grounded, pair_ref, pair_together)
+        max_level, max_slip = max(max_level, level), max(max_slip, slip)
+        if level > robot.level_tol or slip > robot.slip_tol:
+            ground_pen += 20.0 * dt
+        if on_step is not None:
+            on_step(StepRecord(n, t, q.copy(), target.copy(), engine.k.copy(), grounded.copy(),
+                               p, c, d, level, slip, events))
+        # 6. Cycle complete, or dead.
+        if engine.complete:
+            return stop(True, None, t)
+        if t >= robot.t_max:
+            return stop(False, f"{REASON_DEAD} ({robot.t_max:g} s)", t)

@@ -1,0 +1,81 @@
+"""The ``firmware-tools`` command line: evaluate's JSON, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import yaml
+
+from firmware_tools.robot import REPO_ROOT
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "firmware_tools", *args], capture_output=True,
+                          text=True, cwd=cwd or REPO_ROOT, timeout=120)
+
+
+def test_evaluate_json_fields():
+    res = cli("evaluate", "gaits/trot-sprint.yaml", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    for key in ("valid", "score", "speed", "penalty", "cycle_time", "reason", "max_level",
+                "max_slip"):
+        assert key in out
+    assert out["valid"] is True and out["reason"] is None
+    assert out["score"] > 0 and out["fitness"] == "grounded" and out["event"] == "sprint"
+
+
+def test_evaluate_event_and_fitness_options():
+    res = cli("evaluate", "gaits/trot-rotation.yaml", "--json", "--fitness", "report")
+    out = json.loads(res.stdout)
+    assert out["event"] == "rotation" and out["fitness"] == "report"
+    res = cli("evaluate", "gaits/trot-rotation.yaml", "--json", "--event", "sprint")
+    assert json.loads(res.stdout)["event"] == "sprint"
+
+
+def test_invalid_gait_still_exits_zero_with_null_score(tmp_path, trot_sprint):
+    d = trot_sprint.to_dict()
+    for leg in ("FR", "RL"):  # swing waypoints far below the stance feet
+        d["legs"][leg][5][1] = 1.2
+        d["legs"][leg][6][1] = 1.2
+    p = tmp_path / "low.yaml"
+    p.write_text(yaml.safe_dump(d))
+    res = cli("evaluate", str(p), "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["valid"] is False and out["score"] is None
+    assert out["reason"].startswith("swing foot below stance feet")
+
+
+def test_bad_field_is_one_line_without_traceback(tmp_path, trot_sprint):
+    d = trot_sprint.to_dict()
+    d["legs"]["RL"][3][0] = 7.0
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(d))
+    res = cli("evaluate", str(p))
+    assert res.returncode != 0
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.stderr
+    assert "legs.RL[3][0]" in lines[0] and "bad.yaml" in lines[0]
+
+
+def test_missing_file_and_bad_robot_are_one_line(tmp_path):
+    res = cli("evaluate", str(tmp_path / "none.yaml"))
+    assert res.returncode == 2 and "no such file" in res.stderr
+    bad = tmp_path / "robot.yaml"
+    bad.write_text("format: firmware-tools/robot@1\nname: x\n")
+    res = cli("evaluate", "gaits/trot-sprint.yaml", "--robot", str(bad))
+    assert res.returncode == 2 and "geometry: missing" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_trot_script_rebuilds_the_shipped_trots(tmp_path):
+    for event in ("sprint", "rotation"):
+        out = tmp_path / f"{event}.yaml"
+        res = cli("trot", "--event", event, "--out", str(out))
+        assert res.returncode == 0, res.stderr
+        made = yaml.safe_load(out.read_text())
+        shipped = yaml.safe_load((REPO_ROOT / "gaits" / f"trot-{event}.yaml").read_text())
+        assert made["legs"] == shipped["legs"] and made["rp"] == shipped["rp"]
