@@ -11,12 +11,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.extending import register_jitable
 
 FITNESSES = ("grounded", "report")
 
 # ------------------------------------------------------------------ per step
 
 
+@register_jitable
 def swing_foot_below(z: np.ndarray, grounded: np.ndarray, z_tol: float) -> int:
     """Validity (§6): index of a swing foot lower than the highest grounded foot by
     more than ``z_tol``, or -1 when the state is valid."""
@@ -32,6 +34,7 @@ def swing_foot_below(z: np.ndarray, grounded: np.ndarray, z_tol: float) -> int:
     return -1
 
 
+@register_jitable
 def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
     dx, dy = bx - ax, by - ay
     len2 = dx * dx + dy * dy
@@ -43,6 +46,7 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return math.sqrt(ex * ex + ey * ey)
 
 
+@register_jitable
 def _in_triangle(px: float, py: float, ax: float, ay: float, bx: float, by: float,
                  cx: float, cy: float) -> bool:
     d1 = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
@@ -56,6 +60,7 @@ def _in_triangle(px: float, py: float, ax: float, ay: float, bx: float, by: floa
     return not (has_neg and has_pos)
 
 
+@register_jitable
 def support_distance(cx: float, cy: float, x: np.ndarray, y: np.ndarray,
                      grounded: np.ndarray) -> float:
     """``d_CG`` of §6 on the xy plane: distance from the CG to the support.
@@ -64,38 +69,45 @@ def support_distance(cx: float, cy: float, x: np.ndarray, y: np.ndarray,
     them (the report's stability line). Three or four: 0 inside their convex
     hull, else the distance to it. (The hull of a point set is the union of its
     triangles, and its boundary lies on segments between its points.)
+    Allocation-free, so compiled copies running on several cores do not contend.
     """
-    idx = np.empty(4, dtype=np.int64)
     n = 0
     for leg in range(4):
         if grounded[leg]:
-            idx[n] = leg
             n += 1
     if n < 2:
         return math.inf
     if n == 2:
-        ax, ay, bx, by = x[idx[0]], y[idx[0]], x[idx[1]], y[idx[1]]
-        dx, dy = bx - ax, by - ay
+        a = -1
+        b = -1
+        for leg in range(4):
+            if grounded[leg]:
+                if a < 0:
+                    a = leg
+                else:
+                    b = leg
+        dx, dy = x[b] - x[a], y[b] - y[a]
         norm = math.sqrt(dx * dx + dy * dy)
         if norm == 0.0:
-            return math.sqrt((cx - ax) ** 2 + (cy - ay) ** 2)
-        return abs(dx * (cy - ay) - dy * (cx - ax)) / norm
-    for a in range(n):
-        for b in range(a + 1, n):
-            for c in range(b + 1, n):
-                ia, ib, ic = idx[a], idx[b], idx[c]
-                if _in_triangle(cx, cy, x[ia], y[ia], x[ib], y[ib], x[ic], y[ic]):
+            return math.sqrt((cx - x[a]) ** 2 + (cy - y[a]) ** 2)
+        return abs(dx * (cy - y[a]) - dy * (cx - x[a])) / norm
+    for a in range(4):
+        for b in range(a + 1, 4):
+            for c in range(b + 1, 4):
+                if grounded[a] and grounded[b] and grounded[c] and _in_triangle(
+                        cx, cy, x[a], y[a], x[b], y[b], x[c], y[c]):
                     return 0.0
     best = math.inf
-    for a in range(n):
-        for b in range(a + 1, n):
-            ia, ib = idx[a], idx[b]
-            d = _segment_distance(cx, cy, x[ia], y[ia], x[ib], y[ib])
-            if d < best:
-                best = d
+    for a in range(4):
+        for b in range(a + 1, 4):
+            if grounded[a] and grounded[b]:
+                d = _segment_distance(cx, cy, x[a], y[a], x[b], y[b])
+                if d < best:
+                    best = d
     return best
 
 
+@register_jitable
 def stability_penalty(d: float, d_zs: float, r_e: float, dt: float) -> float:
     """§6: 0 inside the stability zone, ``10·dt`` within the foot radius, ``20·dt`` beyond."""
     if d < d_zs:
@@ -105,6 +117,7 @@ def stability_penalty(d: float, d_zs: float, r_e: float, dt: float) -> float:
     return 20.0 * dt
 
 
+@register_jitable
 def ground_level(z: np.ndarray, grounded: np.ndarray) -> float:
     """§6b ``level``: highest minus lowest grounded foot (0 with fewer than 2)."""
     lo, hi, n = math.inf, -math.inf, 0
@@ -116,6 +129,7 @@ def ground_level(z: np.ndarray, grounded: np.ndarray) -> float:
     return hi - lo if n >= 2 else 0.0
 
 
+@register_jitable
 def ground_slip(x: np.ndarray, y: np.ndarray, grounded: np.ndarray, ref: np.ndarray,
                 together: np.ndarray) -> float:
     """§6b ``slip``, updating the pair state in place.
@@ -144,32 +158,35 @@ def ground_slip(x: np.ndarray, y: np.ndarray, grounded: np.ndarray, ref: np.ndar
 # ------------------------------------------------------------------- speeds
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap to (-π, π]."""
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2 * math.pi)
+@register_jitable
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-π, π]."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
-def stance_travel(feet_wp: np.ndarray, rp: np.ndarray, event: str) -> np.ndarray:
-    """Per-leg stance travel (§6) from robot-frame waypoint feet (..., 4, K, 3) -> (..., 4).
+@register_jitable
+def stance_travel(x: np.ndarray, y: np.ndarray, rp: np.ndarray, rotation: bool) -> float:
+    """One leg's stance travel (§6) from its waypoint feet ``x``, ``y`` (K,), robot frame.
 
-    Sprint: sum over stance moves of ``-(x[i+1] - x[i])`` (metres). Rotation: the
-    same with the foot's yaw about O, each difference wrapped to (-π, π] (radians).
+    Sprint: the sum over stance moves ``i -> i+1`` of ``-(x[i+1] - x[i])`` (metres).
+    Rotation: the same with the foot's yaw about O, each difference wrapped to
+    (-π, π] (radians).
     """
-    rp = np.asarray(rp, dtype=bool)
-    nxt = np.roll(np.arange(rp.shape[0]), -1)
-    stance = rp & rp[nxt]
-    if event == "sprint":
-        delta = feet_wp[..., nxt, 0] - feet_wp[..., 0]
-    elif event == "rotation":
-        yaw = np.arctan2(feet_wp[..., 1], feet_wp[..., 0])
-        delta = wrap_angle(yaw[..., nxt] - yaw)
-    else:
-        raise ValueError(f"unknown event {event!r}")
-    return -(delta * stance).sum(axis=-1)
+    n = rp.shape[0]
+    total = 0.0
+    for i in range(n):
+        j = (i + 1) % n
+        if rp[i] and rp[j]:
+            if rotation:
+                total -= wrap_angle(math.atan2(y[j], x[j]) - math.atan2(y[i], x[i]))
+            else:
+                total -= x[j] - x[i]
+    return total
 
 
-def group_speed(travel: np.ndarray, cycle_time: np.ndarray | float) -> np.ndarray:
-    """``(D_A + D_B) / T`` with ``D_A``, ``D_B`` each group's mean stance travel."""
-    d_a = (travel[..., 0] + travel[..., 3]) / 2.0
-    d_b = (travel[..., 1] + travel[..., 2]) / 2.0
+@register_jitable
+def group_speed(travel: np.ndarray, cycle_time: float) -> float:
+    """``(D_A + D_B) / T`` with ``D_A``, ``D_B`` the mean stance travel of each group."""
+    d_a = (travel[0] + travel[3]) / 2.0
+    d_b = (travel[1] + travel[2]) / 2.0
     return (d_a + d_b) / cycle_time

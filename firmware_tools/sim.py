@@ -117,8 +117,10 @@ def simulate(
         speed = 0.0
         report = grounded = None
         if valid:
-            travel = stance_travel(kinematics.waypoint_feet(W, robot), rp, event)
-            speed = float(group_speed(travel, t))
+            wp_feet = kinematics.waypoint_feet(W, robot)  # (4, K, 3)
+            travel = np.array([stance_travel(wp_feet[leg, :, 0], wp_feet[leg, :, 1], rp,
+                                             event == "rotation") for leg in range(4)])
+            speed = group_speed(travel, t)
             report = speed - stab_pen
             grounded = report - ground_pen
         score = grounded if fitness == "grounded" else report

@@ -1,0 +1,38 @@
+"""Shared set-up for the benchmark scripts: the same population for every contender."""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+os.environ.setdefault("RERUN_ANALYTICS", "off")
+
+from firmware_tools.gait import load_gait  # noqa: E402
+from firmware_tools.robot import REPO_ROOT, load_robot  # noqa: E402
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def population(event: str = "sprint", n: int = 90, scale: float = 0.01, seed: int = 1):
+    robot = load_robot()
+    gait = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(0.0, scale, size=(n, *gait.waypoints.shape))
+    noise[0] = 0.0
+    pop = np.clip(gait.waypoints + noise, robot.q_min_array, robot.q_max_array)
+    return robot, gait, pop

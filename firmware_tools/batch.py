@@ -1,0 +1,297 @@
+"""The batched evaluator: SPEC §5-§6b for a whole population in one call.
+
+The report's limit was speed. Here each gait's time stepping is a numba-compiled
+loop (no Python per step), the gait engine and the per-step fitness rules are
+the *same functions* the reference simulator runs (compiled, not copied), and
+the population is split into one chunk per core, run in parallel by numba's
+threads without the GIL: both cores work with no pickling or process start-up.
+
+Waypoints are shaped ``(population, leg, waypoint, joint)``. The result agrees
+with :func:`firmware_tools.sim.simulate` (tested on hundreds of random gaits).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from firmware_tools import LEGS, fitness
+from firmware_tools.engine import (
+    STAYED,
+    engine_advance,
+    engine_complete,
+    engine_start,
+    engine_touch_down,
+)
+from firmware_tools.fitness import (
+    ground_level,
+    ground_slip,
+    group_speed,
+    stability_penalty,
+    stance_travel,
+    support_distance,
+    swing_foot_below,
+)
+from firmware_tools.gait import EVENTS, stance_run
+from firmware_tools.robot import RobotDescription
+from firmware_tools.sim import REASON_DEAD, REASON_SWING_BELOW, Evaluation
+
+VALID, SWING_BELOW, DEAD = 0, 1, 2
+
+_jit = nb.njit(cache=True, nogil=True)
+
+# Float results per gait (columns of ``out_f``) and integer results (``out_i``).
+_F_T, _F_STAB, _F_GROUND, _F_LEVEL, _F_SLIP, _F_DEPTH, _F_SPEED = range(7)
+_I_CODE, _I_STEPS, _I_LEG = range(3)
+
+
+@_jit
+def _simulate_one(W, rp, s0, s1, par, mounts, cpsi, spsi, rotation, out_f, out_i,
+                  k, grounded, adv, went, touched, reached, fx, fy, fz, ref, together, q, tgt,
+                  wx, wy):
+    """One gait, one cycle; ``par`` = (l1, l2, l3, q_min x3, q_max x3, max_step, dt, t_max,
+    z_tol, d_zs, r_e, level_tol, slip_tol, m_motor / total_mass). The rest is scratch."""
+    l1, l2, l3 = par[0], par[1], par[2]
+    max_step, dt, t_max = par[9], par[10], par[11]
+    z_tol, d_zs, r_e = par[12], par[13], par[14]
+    level_tol, slip_tol, mass_ratio = par[15], par[16], par[17]
+    n_wp = rp.shape[0]
+    together[:, :] = False
+    engine_start(rp, s0, s1, k, grounded, adv)
+    for leg in range(4):
+        for j in range(3):
+            q[leg, j] = W[leg, k[leg], j]
+            tgt[leg, j] = q[leg, j]
+    stab = 0.0
+    gpen = 0.0
+    max_level = 0.0
+    max_slip = 0.0
+    n = 0
+    code = VALID
+    t = 0.0
+    while True:
+        for leg in range(4):
+            reached[leg] = q[leg, 0] == tgt[leg, 0] and q[leg, 1] == tgt[leg, 1] and \
+                q[leg, 2] == tgt[leg, 2]
+        engine_advance(rp, k, grounded, adv, reached, went)
+        for leg in range(4):
+            if went[leg] != STAYED:
+                for j in range(3):
+                    tgt[leg, j] = min(max(W[leg, k[leg], j], par[3 + j]), par[6 + j])
+        for leg in range(4):
+            for j in range(3):
+                d = tgt[leg, j] - q[leg, j]
+                if max_step >= abs(d):
+                    q[leg, j] = tgt[leg, j]
+                elif d > 0:
+                    q[leg, j] = q[leg, j] + max_step
+                else:
+                    q[leg, j] = q[leg, j] - max_step
+        n += 1
+        t = n * dt
+        for leg in range(4):
+            reached[leg] = q[leg, 0] == tgt[leg, 0] and q[leg, 1] == tgt[leg, 1] and \
+                q[leg, 2] == tgt[leg, 2]
+        engine_touch_down(rp, k, grounded, reached, touched)
+        # Feet and motors in the robot frame (SPEC §2), CG.
+        sx = 0.0
+        sy = 0.0
+        for leg in range(4):
+            c1, s1_ = math.cos(q[leg, 0]), math.sin(q[leg, 0])
+            q2, q23 = q[leg, 1], q[leg, 1] + q[leg, 2]
+            rho = l1 + l2 * math.cos(q2) + l3 * math.cos(q23)
+            z = -l2 * math.sin(q2) - l3 * math.sin(q23)
+            cp, sp, mx, my = cpsi[leg], spsi[leg], mounts[leg, 0], mounts[leg, 1]
+            lx, ly = rho * c1, rho * s1_
+            fx[leg] = mx + cp * lx - sp * ly
+            fy[leg] = my + sp * lx + cp * ly
+            fz[leg] = z
+            knee = l1 + l2 * math.cos(q2)
+            # hip + coxa end + knee (x, y only: the CG's height is not needed)
+            cx, cy = l1 * c1, l1 * s1_
+            kx, ky = knee * c1, knee * s1_
+            sx += mx + (mx + cp * cx - sp * cy) + (mx + cp * kx - sp * ky)
+            sy += my + (my + sp * cx + cp * cy) + (my + sp * kx + cp * ky)
+        below = swing_foot_below(fz, grounded, z_tol)
+        if below >= 0:
+            z_hi = -math.inf
+            for leg in range(4):
+                if grounded[leg] and fz[leg] > z_hi:
+                    z_hi = fz[leg]
+            out_f[_F_DEPTH] = z_hi - fz[below]
+            out_i[_I_LEG] = below
+            code = SWING_BELOW
+            break
+        dist = support_distance(mass_ratio * sx, mass_ratio * sy, fx, fy, grounded)
+        stab += stability_penalty(dist, d_zs, r_e, dt)
+        level = ground_level(fz, grounded)
+        slip = ground_slip(fx, fy, grounded, ref, together)
+        if level > max_level:
+            max_level = level
+        if slip > max_slip:
+            max_slip = slip
+        if level > level_tol or slip > slip_tol:
+            gpen += 20.0 * dt
+        if engine_complete(adv, n_wp):
+            break
+        if t >= t_max:
+            code = DEAD
+            break
+    speed = 0.0
+    if code == VALID:
+        # Speed from the waypoints (SPEC §6): the same rule as the reference.
+        travel = np.empty(4)
+        for leg in range(4):
+            for i in range(n_wp):
+                c1, s1_ = math.cos(W[leg, i, 0]), math.sin(W[leg, i, 0])
+                q2, q23 = W[leg, i, 1], W[leg, i, 1] + W[leg, i, 2]
+                rho = l1 + l2 * math.cos(q2) + l3 * math.cos(q23)
+                lx, ly = rho * c1, rho * s1_
+                wx[i] = mounts[leg, 0] + cpsi[leg] * lx - spsi[leg] * ly
+                wy[i] = mounts[leg, 1] + spsi[leg] * lx + cpsi[leg] * ly
+            travel[leg] = stance_travel(wx, wy, rp, rotation)
+        speed = group_speed(travel, t)
+    out_f[_F_SPEED] = speed
+    out_f[_F_T] = t
+    out_f[_F_STAB] = stab
+    out_f[_F_GROUND] = gpen
+    out_f[_F_LEVEL] = max_level
+    out_f[_F_SLIP] = max_slip
+    out_i[_I_CODE] = code
+    out_i[_I_STEPS] = n
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _simulate_all(W, rp, s0, s1, par, mounts, cpsi, spsi, rotation, out_f, out_i,
+                  n_chunks):
+    """Every gait of ``W``, in ``n_chunks`` contiguous chunks run in parallel; scratch is
+    allocated once per chunk, not per gait or step."""
+    pop = W.shape[0]
+    n_wp = rp.shape[0]
+    for c in nb.prange(n_chunks):
+        k = np.empty(4, np.int64)
+        grounded = np.empty(4, np.bool_)
+        adv = np.empty(4, np.int64)
+        went = np.empty(4, np.int64)
+        touched = np.empty(4, np.bool_)
+        reached = np.empty(4, np.bool_)
+        fx = np.empty(4)
+        fy = np.empty(4)
+        fz = np.empty(4)
+        ref = np.zeros((4, 4))
+        together = np.zeros((4, 4), np.bool_)
+        q = np.empty((4, 3))
+        tgt = np.empty((4, 3))
+        wx = np.empty(n_wp)
+        wy = np.empty(n_wp)
+        for p in range(c * pop // n_chunks, (c + 1) * pop // n_chunks):
+            _simulate_one(W[p], rp, s0, s1, par, mounts, cpsi, spsi, rotation, out_f[p],
+                          out_i[p], k, grounded, adv, went, touched, reached, fx, fy, fz, ref,
+                          together, q, tgt, wx, wy)
+
+
+@dataclass
+class BatchResult:
+    """Per-gait results of one batched evaluation (arrays of length ``population``)."""
+
+    event: str
+    fitness: str
+    valid: np.ndarray
+    score: np.ndarray  # -inf when not valid
+    speed: np.ndarray
+    stability_penalty: np.ndarray
+    ground_penalty: np.ndarray
+    cycle_time: np.ndarray
+    code: np.ndarray  # VALID, SWING_BELOW, DEAD
+    steps: np.ndarray
+    max_level: np.ndarray
+    max_slip: np.ndarray
+    fail_leg: np.ndarray
+    fail_depth: np.ndarray
+    t_max: float
+
+    def __len__(self) -> int:
+        return int(self.valid.shape[0])
+
+    def evaluation(self, i: int) -> Evaluation:
+        """Gait ``i`` as the reference simulator would report it."""
+        valid = bool(self.valid[i])
+        report = grounded = None
+        if valid:
+            report = float(self.speed[i] - self.stability_penalty[i])
+            grounded = report - float(self.ground_penalty[i])
+        reason = None
+        if self.code[i] == SWING_BELOW:
+            t = float(self.cycle_time[i])
+            reason = (f"{REASON_SWING_BELOW} ({LEGS[int(self.fail_leg[i])]} "
+                      f"{float(self.fail_depth[i]) * 1000:.1f} mm below at t = {t:.3f} s)")
+        elif self.code[i] == DEAD:
+            reason = f"{REASON_DEAD} ({self.t_max:g} s)"
+        ground = float(self.ground_penalty[i]) if self.fitness == "grounded" else 0.0
+        return Evaluation(
+            self.event, self.fitness, valid,
+            grounded if self.fitness == "grounded" else report,
+            float(self.speed[i]), float(self.stability_penalty[i]) + ground,
+            float(self.stability_penalty[i]), float(self.ground_penalty[i]),
+            float(self.cycle_time[i]), reason, float(self.max_level[i]),
+            float(self.max_slip[i]), int(self.steps[i]), report, grounded,
+        )
+
+
+def default_workers() -> int:
+    """Threads to use: the cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def evaluate_population(
+    waypoints: np.ndarray,
+    rp: tuple[bool, ...] | np.ndarray,
+    robot: RobotDescription,
+    event: str,
+    fitness_name: str = "grounded",
+    workers: int | None = None,
+) -> BatchResult:
+    """Evaluate every gait of ``waypoints`` (P, 4, K, 3) sharing the support flags ``rp``."""
+    if event not in EVENTS:
+        raise ValueError(f"unknown event {event!r}")
+    if fitness_name not in fitness.FITNESSES:
+        raise ValueError(f"unknown fitness {fitness_name!r}")
+    W = np.ascontiguousarray(waypoints, dtype=np.float64)
+    if W.ndim != 4 or W.shape[1] != 4 or W.shape[3] != 3:
+        raise ValueError(f"waypoints must be shaped (population, 4, K, 3), got {W.shape}")
+    rp_arr = np.ascontiguousarray(rp, dtype=np.bool_)
+    if rp_arr.shape[0] != W.shape[2]:
+        raise ValueError(f"rp has {rp_arr.shape[0]} entries, waypoints have {W.shape[2]}")
+    s0, s1 = stance_run(tuple(bool(v) for v in rp_arr))
+    pop = W.shape[0]
+    par = np.array([
+        robot.l1, robot.l2, robot.l3, *robot.q_min, *robot.q_max, robot.v_m * robot.dt,
+        robot.dt, robot.t_max, robot.z_tol, robot.d_zs, robot.r_e, robot.level_tol,
+        robot.slip_tol, robot.m_motor / robot.total_mass,
+    ])
+    mounts = np.ascontiguousarray(robot.mounts)
+    cpsi = np.ascontiguousarray(robot.rotations[:, 0, 0])
+    spsi = np.ascontiguousarray(robot.rotations[:, 1, 0])
+    out_f = np.zeros((pop, 7))
+    out_i = np.zeros((pop, 3), dtype=np.int64)
+    workers = max(1, min(workers or default_workers(), pop, nb.config.NUMBA_NUM_THREADS))
+    nb.set_num_threads(workers)
+    _simulate_all(W, rp_arr, s0, s1, par, mounts, cpsi, spsi, event == "rotation", out_f, out_i,
+                  workers)
+    code = out_i[:, _I_CODE]
+    valid = code == VALID
+    speed, stab, ground = out_f[:, _F_SPEED], out_f[:, _F_STAB], out_f[:, _F_GROUND]
+    score = speed - stab
+    if fitness_name == "grounded":
+        score = score - ground
+    score = np.where(valid, score, -np.inf)
+    return BatchResult(event, fitness_name, valid, score, speed, stab, ground, out_f[:, _F_T],
+                       code, out_i[:, _I_STEPS], out_f[:, _F_LEVEL], out_f[:, _F_SLIP],
+                       out_i[:, _I_LEG], out_f[:, _F_DEPTH], robot.t_max)

@@ -1,0 +1,173 @@
+"""``firmware-tools optimise``: improve a gait offline and write the best as a gait table."""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import math
+import shlex
+import sys
+from pathlib import Path
+
+from firmware_tools import __version__
+from firmware_tools.cli import add_robot_option
+from firmware_tools.cli.evaluate import evaluation_json, format_evaluation
+from firmware_tools.errors import UserError
+from firmware_tools.fitness import FITNESSES
+from firmware_tools.gait import EVENTS, load_gait
+from firmware_tools.robot import REPO_ROOT, load_robot
+
+#: Default optimiser per event: the better one at 10,000 evaluations in
+#: ``benchmarks/bench_optimisers.py`` (see the README's table).
+DEFAULT_OPTIMISER = {"sprint": "cmaes", "rotation": "cmaes"}
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    from firmware_tools.optimise.base import OPTIMISERS
+
+    p = sub.add_parser(
+        "optimise",
+        help="optimise a gait (the report's GA, or CMA-ES) on the batched simulator",
+        description="Search the waypoints' joint coordinates (never rp) within the joint limits "
+        "for the best score, and write the best gait, its history (CSV) and the report's "
+        "Figure 7 (PNG). Same seed and options give the same files.",
+    )
+    p.add_argument("--event", choices=EVENTS, required=True)
+    p.add_argument("--out", required=True, metavar="GAIT.yaml", help="where to write the best gait")
+    add_robot_option(p)
+    p.add_argument("--from", dest="start", metavar="GAIT.yaml",
+                   help="starting gait (default: gaits/trot-EVENT.yaml)")
+    p.add_argument("--optimiser", choices=OPTIMISERS,
+                   help="ga (the report's, SPEC §7) or cmaes; default per event: "
+                   + ", ".join(f"{k} {v}" for k, v in DEFAULT_OPTIMISER.items()))
+    p.add_argument("--fitness", choices=FITNESSES, default="grounded",
+                   help="grounded (default: SPEC §6b) or report (§6 alone)")
+    p.add_argument("--population", type=int,
+                   help="individuals per generation (GA default 90; CMA-ES default its own "
+                   "4 + 3 ln n)")
+    p.add_argument("--generations", type=int, default=200, help="generations (default 200)")
+    p.add_argument("--budget", type=int,
+                   help="stop after this many evaluations instead of counting generations")
+    p.add_argument("--sigma0", type=float, default=0.05,
+                   help="initial mutation / step scale, rad (default 0.05)")
+    p.add_argument("--tau", type=float, default=60.0,
+                   help="GA: sigma_g = sigma0 exp(-g / tau) (default 60)")
+    p.add_argument("--elite", type=int, default=5,
+                   help="GA: best individuals carried over unchanged (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--workers", type=int, help="threads for the evaluator (default: all cores)")
+    p.add_argument("--name", help="name of the written gait (default: the --out file's stem)")
+    p.add_argument("--history", metavar="FILE.csv", help="default: OUT with .history.csv")
+    p.add_argument("--plot", metavar="FILE.png", help="default: OUT with .history.png")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    return p
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.population is not None and args.population < 2:
+        raise UserError(f"--population must be at least 2, got {args.population}")
+    if args.generations < 1:
+        raise UserError(f"--generations must be at least 1, got {args.generations}")
+    if args.budget is not None and args.budget < 1:
+        raise UserError(f"--budget must be at least 1, got {args.budget}")
+    if not (args.sigma0 > 0 and math.isfinite(args.sigma0)):
+        raise UserError(f"--sigma0 must be a positive number, got {args.sigma0}")
+    if not (args.tau > 0 and math.isfinite(args.tau)):
+        raise UserError(f"--tau must be a positive number, got {args.tau}")
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers must be at least 1, got {args.workers}")
+    pop = args.population or 90
+    if args.elite < 0 or (args.optimiser == "ga" and args.elite >= pop):
+        raise UserError(f"--elite must be in [0, population), got {args.elite}")
+    if not args.out.endswith((".yaml", ".yml")):
+        raise UserError(f"--out must name a .yaml file, got {args.out!r}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from firmware_tools.optimise import make_optimiser, optimise
+    from firmware_tools.optimise.base import SearchSpace
+    from firmware_tools.optimise.history import write_figure7, write_history
+    from firmware_tools.sim import simulate
+
+    args.optimiser = args.optimiser or DEFAULT_OPTIMISER[args.event]
+    _check(args)
+    robot = load_robot(args.robot)
+    start_path = Path(args.start) if args.start else REPO_ROOT / "gaits" / f"trot-{args.event}.yaml"
+    start = load_gait(start_path, robot)
+    space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+    try:
+        opt = make_optimiser(args.optimiser, space, args.population, args.sigma0, args.seed,
+                             args.tau, args.elite)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    out = Path(args.out)
+    history_path = Path(args.history) if args.history else out.with_suffix(".history.csv")
+    plot_path = Path(args.plot) if args.plot else out.with_suffix(".history.png")
+
+    generations = None if args.budget is not None else args.generations
+    total = generations or max(1, args.budget // opt.population)
+    bar = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="gen", desc=f"{args.optimiser} {args.event}",
+                   file=sys.stderr, dynamic_ncols=True)
+
+    def progress(rec: object) -> None:
+        if bar is not None:
+            rate = rec.evaluations / rec.elapsed if rec.elapsed > 0 else 0.0
+            bar.set_postfix_str(f"best {rec.best_so_far:+.4f}  {rate:,.0f} eval/s", refresh=False)
+            bar.update(1)
+
+    try:
+        result = optimise(opt, start.rp, robot, args.event, args.fitness,
+                          generations=generations, budget=args.budget,
+                          workers=args.workers, on_generation=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    best_gait = start.with_waypoints(result.best_waypoints)
+    ev = simulate(best_gait, robot, event=args.event, fitness=args.fitness)
+    provenance = {
+        "tool": "firmware-tools optimise",
+        "version": __version__,
+        "command": shlex.join(["firmware-tools", *sys.argv[1:]]) if _is_cli() else None,
+        "optimiser": args.optimiser,
+        "options": {
+            "event": args.event,
+            "fitness": args.fitness,
+            "population": opt.population,
+            "generations": generations,
+            "budget": args.budget,
+            "sigma0": args.sigma0,
+            "tau": args.tau if args.optimiser == "ga" else None,
+            "elite": args.elite if args.optimiser == "ga" else None,
+        },
+        "seed": args.seed,
+        "start": {"name": start.name, "file": start_path.name},
+        "robot_sha256": robot.sha256,
+        "evaluations": result.evaluations,
+        "created": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat(),
+    }
+    gait = best_gait.with_waypoints(
+        result.best_waypoints,
+        name=args.name or out.stem,
+        event=args.event,
+        robot=robot.reference(),
+        provenance=provenance,
+        evaluation={k: v for k, v in evaluation_json(ev).items() if k != "gait"},
+    )
+    gait.save(out)
+    write_history(history_path, result.history)
+    write_figure7(plot_path, result.history,
+                  f"{gait.name}: {args.optimiser}, {args.fitness} fitness, seed {args.seed}")
+    if not args.quiet:
+        rate = result.evaluations / result.elapsed if result.elapsed > 0 else 0.0
+        print(f"{result.evaluations} evaluations in {result.elapsed:.2f} s ({rate:,.0f}/s)")
+        print(f"wrote {out}, {history_path}, {plot_path}")
+        print(format_evaluation(ev, gait.name))
+    return 0
+
+
+def _is_cli() -> bool:
+    return Path(sys.argv[0]).name in ("firmware-tools", "__main__.py")

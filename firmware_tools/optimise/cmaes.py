@@ -1,0 +1,68 @@
+"""CMA-ES (the ``cma`` package) on the same joint space and bounds as the GA.
+
+cma's own bound handling keeps every candidate within the joint limits; its
+normal draws come from our seeded generator, so a run is reproducible.
+Invalid gaits (score ``-inf``) are ranked last.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cma
+import numpy as np
+
+from firmware_tools.optimise.base import Optimiser, SearchSpace
+
+_INVALID_COST = 1e9  # cma minimises; -inf scores become a large finite cost
+
+
+class CMAES(Optimiser):
+    name = "cmaes"
+
+    def __init__(self, space: SearchSpace, population: int | None, sigma0: float,
+                 rng: np.random.Generator) -> None:
+        shape = space.start.shape
+        self._shape = shape
+        lower = np.broadcast_to(space.lower, shape).ravel()
+        upper = np.broadcast_to(space.upper, shape).ravel()
+        opts = {
+            "bounds": [lower.tolist(), upper.tolist()],
+            "randn": lambda *size: rng.standard_normal(size),
+            "seed": math.nan,  # draws come from ``randn`` above
+            "verbose": -9,
+            "verb_disp": 0,
+            "verb_log": 0,
+            "tolfun": 0,
+            "tolflatfitness": 10**9,
+            "tolfunhist": 0,
+            "tolx": 0,
+            "tolstagnation": 10**9,
+        }
+        if population is not None:
+            if population < 2:
+                raise ValueError(f"population must be at least 2, got {population}")
+            opts["popsize"] = population
+        x0 = space.clip(space.start).ravel()
+        self.es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
+        super().__init__(space, int(self.es.popsize), sigma0, rng)
+        self._asked: list[np.ndarray] = []
+
+    @property
+    def sigma(self) -> float:
+        return float(self.es.sigma)
+
+    def ask(self) -> np.ndarray:
+        self._asked = self.es.ask()
+        cands = np.array(self._asked).reshape(len(self._asked), *self._shape)
+        return self.space.clip(cands)
+
+    def tell(self, candidates: np.ndarray, scores: np.ndarray) -> np.ndarray:
+        scores = np.asarray(scores, dtype=float)
+        cost = np.where(np.isfinite(scores), -scores, _INVALID_COST)
+        self.es.tell(self._asked, cost.tolist())
+        self.generation += 1
+        return scores
+
+    def stopped(self) -> bool:
+        return bool(self.es.stop())

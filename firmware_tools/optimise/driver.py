@@ -1,0 +1,89 @@
+"""Run an optimiser against the batched evaluator with one budget semantics.
+
+A generation is one ask / evaluate / tell. The budget counts evaluated gaits
+(carried-over elites are not re-evaluated, so they cost nothing), and a
+generation that would overrun it is not started: every optimiser gets at most
+the same number of evaluations.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from firmware_tools.batch import evaluate_population
+from firmware_tools.optimise.base import Optimiser
+from firmware_tools.robot import RobotDescription
+
+
+@dataclass(frozen=True)
+class GenerationRecord:
+    """One line of the history: the report's Figure 7 plus what an engineer wants to watch."""
+
+    generation: int
+    evaluations: int
+    sigma: float
+    best5: tuple[float, ...]  # best 5 scores of this generation's population
+    mean: float  # mean of its valid scores (nan if none)
+    valid_fraction: float
+    best_so_far: float
+    elapsed: float  # seconds since the start (not written to files: not reproducible)
+
+
+@dataclass
+class OptimiseResult:
+    best_waypoints: np.ndarray
+    best_score: float
+    evaluations: int
+    history: list[GenerationRecord] = field(default_factory=list)
+    elapsed: float = 0.0
+
+
+def optimise(
+    optimiser: Optimiser,
+    rp: tuple[bool, ...],
+    robot: RobotDescription,
+    event: str,
+    fitness: str,
+    generations: int | None = None,
+    budget: int | None = None,
+    workers: int | None = None,
+    on_generation: Callable[[GenerationRecord], None] | None = None,
+) -> OptimiseResult:
+    """Run until ``generations`` generations or ``budget`` evaluations (whichever first)."""
+    if generations is None and budget is None:
+        raise ValueError("give generations or budget")
+    t0 = time.perf_counter()
+    best_w = optimiser.space.start.copy()
+    best = -math.inf
+    evals = 0
+    history: list[GenerationRecord] = []
+    while (generations is None or optimiser.generation < generations) and not optimiser.stopped():
+        cands = optimiser.ask()
+        if budget is not None and evals + len(cands) > budget:
+            break
+        res = evaluate_population(cands, rp, robot, event, fitness, workers)
+        pop_scores = optimiser.tell(cands, res.score)
+        evals += len(cands)
+        i = int(np.argmax(res.score))
+        if res.score[i] > best:
+            best, best_w = float(res.score[i]), cands[i].copy()
+        finite = pop_scores[np.isfinite(pop_scores)]
+        rec = GenerationRecord(
+            generation=optimiser.generation,
+            evaluations=evals,
+            sigma=optimiser.sigma,
+            best5=tuple(float(v) for v in np.sort(pop_scores)[::-1][:5]),
+            mean=float(finite.mean()) if finite.size else math.nan,
+            valid_fraction=float(finite.size / pop_scores.size),
+            best_so_far=best,
+            elapsed=time.perf_counter() - t0,
+        )
+        history.append(rec)
+        if on_generation is not None:
+            on_generation(rec)
+    return OptimiseResult(best_w, best, evals, history, time.perf_counter() - t0)

@@ -1,0 +1,57 @@
+"""The optimiser's history: a CSV per run and the report's Figure 7 as a PNG."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+from firmware_tools.fileio import atomic_write_bytes, atomic_write_text
+from firmware_tools.optimise.driver import GenerationRecord
+
+COLUMNS = ("generation", "evaluations", "sigma", "best1", "best2", "best3", "best4", "best5",
+           "mean", "valid_fraction", "best_so_far")
+
+
+def _fmt(v: float) -> str:
+    return "" if (isinstance(v, float) and math.isnan(v)) else repr(float(v)) \
+        if isinstance(v, float) else str(v)
+
+
+def history_csv(history: list[GenerationRecord]) -> str:
+    lines = [",".join(COLUMNS)]
+    for r in history:
+        best = list(r.best5) + [math.nan] * (5 - len(r.best5))
+        row = [r.generation, r.evaluations, r.sigma, *best, r.mean, r.valid_fraction,
+               r.best_so_far]
+        lines.append(",".join(_fmt(v) for v in row))
+    return "\n".join(lines) + "\n"
+
+
+def write_history(path: str | Path, history: list[GenerationRecord]) -> Path:
+    return atomic_write_text(path, history_csv(history))
+
+
+def write_figure7(path: str | Path, history: list[GenerationRecord], title: str) -> Path:
+    """Score of the 5 best individuals per generation (the report's Figure 7)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    gens = [r.generation for r in history]
+    for k in range(5):
+        ys = [r.best5[k] if len(r.best5) > k and math.isfinite(r.best5[k]) else math.nan
+              for r in history]
+        ax.plot(gens, ys, lw=1.2, label=f"#{k + 1}")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("score")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(title="rank", fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())

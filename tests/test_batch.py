@@ -1,0 +1,65 @@
+"""The batched evaluator agrees with the reference simulator, gait by gait."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from firmware_tools.batch import evaluate_population
+from firmware_tools.sim import simulate
+
+
+def mutants(gait, robot, rng, scales, per_scale):
+    out = []
+    for s in scales:
+        noise = rng.normal(0.0, s, size=(per_scale, *gait.waypoints.shape))
+        out.append(np.clip(gait.waypoints + noise, robot.q_min_array, robot.q_max_array))
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("fitness", ["grounded", "report"])
+def test_agrees_with_reference_on_random_gaits(robot, trot_sprint, trot_rotation, fitness):
+    rng = np.random.default_rng(2024)
+    scales = (0.003, 0.01, 0.03, 0.08, 0.2)
+    n_valid = n_invalid = n_checked = 0
+    for gait in (trot_sprint, trot_rotation):
+        pop = mutants(gait, robot, rng, scales, per_scale=50)
+        res = evaluate_population(pop, gait.rp, robot, gait.event, fitness, workers=2)
+        for i in range(len(pop)):
+            ref = simulate(gait.with_waypoints(pop[i]), robot, fitness=fitness)
+            got = res.evaluation(i)
+            assert got.valid == ref.valid, i
+            assert got.reason == ref.reason, i
+            assert got.steps == ref.steps, i
+            assert got.cycle_time == pytest.approx(ref.cycle_time, abs=1e-12)
+            if ref.valid:
+                assert got.score == pytest.approx(ref.score, abs=1e-9, rel=0)
+                assert res.score[i] == pytest.approx(ref.score, abs=1e-9, rel=0)
+                assert got.speed == pytest.approx(ref.speed, abs=1e-9, rel=0)
+                n_valid += 1
+            else:
+                assert got.score is None and res.score[i] == -math.inf
+                n_invalid += 1
+            for attr in ("stability_penalty", "ground_penalty", "max_level", "max_slip"):
+                assert getattr(got, attr) == pytest.approx(getattr(ref, attr), abs=1e-9), attr
+            n_checked += 1
+    assert n_checked >= 500
+    assert n_valid >= 50 and n_invalid >= 50, (n_valid, n_invalid)
+
+
+def test_result_does_not_depend_on_the_number_of_threads(robot, trot_sprint):
+    rng = np.random.default_rng(7)
+    pop = mutants(trot_sprint, robot, rng, (0.02,), 37)
+    one = evaluate_population(pop, trot_sprint.rp, robot, "sprint", workers=1)
+    two = evaluate_population(pop, trot_sprint.rp, robot, "sprint", workers=2)
+    np.testing.assert_array_equal(one.score, two.score)
+    np.testing.assert_array_equal(one.steps, two.steps)
+
+
+def test_shape_errors(robot, trot_sprint):
+    with pytest.raises(ValueError, match="population, 4, K, 3"):
+        evaluate_population(trot_sprint.waypoints, trot_sprint.rp, robot, "sprint")
+    with pytest.raises(ValueError, match="rp has"):
+        evaluate_population(trot_sprint.waypoints[None], trot_sprint.rp[:-1], robot, "sprint")
