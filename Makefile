@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup test demo lint gaits bench clean
+.PHONY: setup test demo lint gaits shipped-gaits bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,11 @@ lint: $(STAMP)
 gaits: $(STAMP)
 	$(VENV)/bin/firmware-tools trot --event sprint --out gaits/trot-sprint.yaml
 	$(VENV)/bin/firmware-tools trot --event rotation --out gaits/trot-rotation.yaml
+
+# Remake the shipped optimised gaits exactly as the README says (CMA-ES, grounded fitness).
+shipped-gaits: $(STAMP)
+	$(VENV)/bin/firmware-tools optimise --event sprint --budget 150000 --seed 0 --out gaits/sprint.yaml
+	$(VENV)/bin/firmware-tools optimise --event rotation --budget 150000 --seed 0 --out gaits/rotation.yaml
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -4,6 +4,15 @@ Arrays are shaped ``(..., leg, joint)`` in the fixed leg order ``FL, FR, RL, RR`
 units are SI (metres, radians, seconds, kilograms) everywhere.
 """
 
+import os as _os
+
+# Parallelism here is over gaits (the batched evaluator's threads); BLAS threads
+# spinning on the same two cores made the optimisers' small linear algebra
+# several times slower. Set before numpy loads; the optimiser also limits them
+# at run time (threadpoolctl) for programs that imported numpy first.
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    _os.environ.setdefault(_var, "1")
+
 __version__ = "0.1.0"
 
 LEGS: tuple[str, ...] = ("FL", "FR", "RL", "RR")

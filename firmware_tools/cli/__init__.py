@@ -20,8 +20,15 @@ COMMANDS: tuple[str, ...] = ("evaluate", "optimise", "trot", "robot", "demo")
 EXIT_USER_ERROR = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line (the usage is in --help)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="firmware-tools",
         description="Optimise, calibrate, upload and run gaits of a 12-servo quadruped.",
     )

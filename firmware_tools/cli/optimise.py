@@ -20,6 +20,8 @@ from firmware_tools.robot import REPO_ROOT, load_robot
 #: Default optimiser per event: the better one at 10,000 evaluations in
 #: ``benchmarks/bench_optimisers.py`` (see the README's table).
 DEFAULT_OPTIMISER = {"sprint": "cmaes", "rotation": "cmaes"}
+#: Initial scale per optimiser, tuned at 10,000 evaluations (docs/OPTIMISERS.md).
+DEFAULT_SIGMA0 = {"ga": 0.005, "cmaes": 0.002}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -48,8 +50,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--generations", type=int, default=200, help="generations (default 200)")
     p.add_argument("--budget", type=int,
                    help="stop after this many evaluations instead of counting generations")
-    p.add_argument("--sigma0", type=float, default=0.05,
-                   help="initial mutation / step scale, rad (default 0.05)")
+    p.add_argument("--sigma0", type=float,
+                   help="initial mutation / step scale, rad (default: "
+                   + ", ".join(f"{k} {v}" for k, v in DEFAULT_SIGMA0.items()) + ")")
     p.add_argument("--tau", type=float, default=60.0,
                    help="GA: sigma_g = sigma0 exp(-g / tau) (default 60)")
     p.add_argument("--elite", type=int, default=5,
@@ -90,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     from firmware_tools.sim import simulate
 
     args.optimiser = args.optimiser or DEFAULT_OPTIMISER[args.event]
+    if args.sigma0 is None:
+        args.sigma0 = DEFAULT_SIGMA0[args.optimiser]
     _check(args)
     robot = load_robot(args.robot)
     start_path = Path(args.start) if args.start else REPO_ROOT / "gaits" / f"trot-{args.event}.yaml"

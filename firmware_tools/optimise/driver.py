@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from firmware_tools.batch import evaluate_population
 from firmware_tools.optimise.base import Optimiser
@@ -57,6 +58,22 @@ def optimise(
     """Run until ``generations`` generations or ``budget`` evaluations (whichever first)."""
     if generations is None and budget is None:
         raise ValueError("give generations or budget")
+    with threadpool_limits(1, user_api="blas"):
+        return _run(optimiser, rp, robot, event, fitness, generations, budget, workers,
+                    on_generation)
+
+
+def _run(
+    optimiser: Optimiser,
+    rp: tuple[bool, ...],
+    robot: RobotDescription,
+    event: str,
+    fitness: str,
+    generations: int | None,
+    budget: int | None,
+    workers: int | None,
+    on_generation: Callable[[GenerationRecord], None] | None,
+) -> OptimiseResult:
     t0 = time.perf_counter()
     best_w = optimiser.space.start.copy()
     best = -math.inf

@@ -44,12 +44,20 @@ def write_figure7(path: str | Path, history: list[GenerationRecord], title: str)
     for k in range(5):
         ys = [r.best5[k] if len(r.best5) > k and math.isfinite(r.best5[k]) else math.nan
               for r in history]
-        ax.plot(gens, ys, lw=1.2, label=f"#{k + 1}")
+        ax.plot(gens, ys, lw=0.8, alpha=0.7, label=f"#{k + 1} of the generation")
+    ax.plot(gens, [r.best_so_far for r in history], lw=2.0, color="black", label="best so far")
+    finite = [v for r in history for v in (*r.best5, r.best_so_far) if math.isfinite(v)]
+    if finite:  # invalid / heavily penalised candidates would squash the curves
+        hi = max(finite)
+        lo = min(history[0].best_so_far if math.isfinite(history[0].best_so_far) else hi,
+                 sorted(finite)[len(finite) // 20])
+        pad = 0.05 * (hi - lo or 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
     ax.set_xlabel("generation")
     ax.set_ylabel("score")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(title="rank", fontsize=8)
+    ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})

@@ -1,0 +1,178 @@
+"""GA vs CMA-ES at equal evaluation budgets, and the wall time of a whole optimise run.
+
+For each event and seed, each optimiser runs from the hand-made trot with the
+grounded fitness; the table shows the median (over seeds) best score reached
+within 2,000 / 10,000 / 50,000 evaluations. CMA-ES's run does not depend on its
+budget, so one 50,000 run per seed gives all three columns (best within the
+first N evaluations); the GA's mutation schedule does (tau is set to 0.3 x its
+generations), so it runs once per budget. Writes a PNG of best score vs
+evaluations (median over seeds).
+
+Usage: python benchmarks/bench_optimisers.py [--seeds 5] [--png FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import machine
+
+from firmware_tools.cli.optimise import DEFAULT_SIGMA0
+from firmware_tools.gait import load_gait
+from firmware_tools.optimise import make_optimiser, optimise
+from firmware_tools.optimise.base import SearchSpace
+from firmware_tools.robot import REPO_ROOT, load_robot
+from firmware_tools.sim import simulate
+
+BUDGETS = (2_000, 10_000, 50_000)
+GA_POP, GA_ELITE = 90, 5
+
+
+def best_within(history, budget: int) -> float:
+    best = float("-inf")
+    for rec in history:
+        if rec.evaluations > budget:
+            break
+        best = rec.best_so_far
+    return best
+
+
+def curve(history):
+    return [(r.evaluations, r.best_so_far) for r in history]
+
+
+def run_all(seeds: int):
+    robot = load_robot()
+    table, curves = {}, {}
+    for event in ("sprint", "rotation"):
+        start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
+        space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+        for name in ("ga", "cmaes"):
+            per_budget = {b: [] for b in BUDGETS}
+            curves[(event, name)] = []
+            t0 = time.perf_counter()
+            for seed in range(seeds):
+                if name == "cmaes":
+                    opt = make_optimiser("cmaes", space, None, DEFAULT_SIGMA0["cmaes"], seed, 1, 0)
+                    res = optimise(opt, start.rp, robot, event, "grounded", budget=max(BUDGETS))
+                    for b in BUDGETS:
+                        per_budget[b].append(best_within(res.history, b))
+                    curves[(event, name)].append(curve(res.history))
+                else:
+                    for b in BUDGETS:
+                        tau = 0.3 * b / (GA_POP - GA_ELITE)
+                        opt = make_optimiser("ga", space, GA_POP, DEFAULT_SIGMA0["ga"], seed, tau,
+                                             GA_ELITE)
+                        res = optimise(opt, start.rp, robot, event, "grounded", budget=b)
+                        per_budget[b].append(res.best_score)
+                        if b == max(BUDGETS):
+                            curves[(event, name)].append(curve(res.history))
+            table[(event, name)] = {b: statistics.median(v) for b, v in per_budget.items()}
+            print(f"  ran {event:8s} {name:5s} x {seeds} seeds in {time.perf_counter() - t0:.1f} s",
+                  flush=True)
+    return table, curves
+
+
+def grounded_vs_report(budget: int = 50_000, seed: int = 0):
+    """Best gait under each fitness, then its largest slip and level (README figures)."""
+    robot = load_robot()
+    rows = []
+    for event in ("sprint", "rotation"):
+        start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
+        space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+        for fit in ("report", "grounded"):
+            opt = make_optimiser("cmaes", space, None, DEFAULT_SIGMA0["cmaes"], seed, 1, 0)
+            res = optimise(opt, start.rp, robot, event, fit, budget=budget)
+            ev = simulate(start.with_waypoints(res.best_waypoints), robot, event=event,
+                          fitness="grounded")
+            rows.append((event, fit, res.best_score, ev.max_slip, ev.max_level, ev.score))
+    return rows
+
+
+def wall_time_of_cli_run(args: list[str], repeats: int = 3) -> list[float]:
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "firmware_tools", "optimise", *args, "--out",
+                            str(Path(tmp) / "g.yaml"), "--quiet"], check=True, cwd=REPO_ROOT)
+            times.append(time.perf_counter() - t0)
+    return times
+
+
+def plot(curves, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=100)
+    for ax, event in zip(axes, ("sprint", "rotation"), strict=True):
+        for name in ("ga", "cmaes"):
+            grid = np.geomspace(100, max(BUDGETS), 200)
+            ys = []
+            for c in curves[(event, name)]:
+                ev = np.array([e for e, _ in c])
+                best = np.array([b for _, b in c])
+                idx = np.searchsorted(ev, grid, side="right") - 1
+                ys.append(np.where(idx >= 0, best[np.maximum(idx, 0)], np.nan))
+            ax.plot(grid, np.nanmedian(np.array(ys), axis=0), label=name)
+        ax.set_xscale("log")
+        ax.set_xlabel("evaluations")
+        ax.set_ylabel("best score (median over seeds)")
+        ax.set_title(event)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    print(f"wrote {path}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--png", default=str(REPO_ROOT / "docs" / "optimisers.png"))
+    args = ap.parse_args()
+    print(f"machine: {machine()}")
+    table, curves = run_all(args.seeds)
+    print(f"\nmedian best score over {args.seeds} seeds (grounded fitness, from the trots)")
+    print(f"{'event':9s} {'optimiser':9s} " + " ".join(f"{b:>9,d}" for b in BUDGETS))
+    for (event, name), row in table.items():
+        print(f"{event:9s} {name:9s} " + " ".join(f"{row[b]:9.4f}" for b in BUDGETS))
+    for event in ("sprint", "rotation"):
+        ga, cm = table[(event, "ga")][10_000], table[(event, "cmaes")][10_000]
+        winner = "cmaes" if cm > ga else "ga"
+        print(f"at 10,000 evaluations, {event}: best is {winner} ({max(ga, cm):.4f} vs "
+              f"{min(ga, cm):.4f})")
+    plot(curves, Path(args.png))
+
+    print("\nbest gait under each fitness (CMA-ES, 50,000 evaluations, seed 0), "
+          "measured by the grounded rules")
+    print(f"{'event':9s} {'fitness':9s} {'its score':>10s} {'max slip':>10s} {'max level':>10s} "
+          f"{'grounded':>10s}")
+    for event, fit, best, slip, level, gscore in grounded_vs_report():
+        gs = "invalid" if gscore is None else f"{gscore:.4f}"
+        print(f"{event:9s} {fit:9s} {best:10.4f} {slip * 1000:8.2f}mm {level * 1000:8.2f}mm "
+              f"{gs:>10s}")
+
+    print("\nwall time of a whole `firmware-tools optimise` run, start-up included")
+    for label, opts in [
+        ("GA 90 x 200 generations (17,005 evaluations)",
+         ["--event", "sprint", "--optimiser", "ga", "--population", "90", "--generations", "200"]),
+        ("CMA-ES 18,000 evaluations", ["--event", "sprint", "--optimiser", "cmaes", "--budget",
+                                       "18000"]),
+    ]:
+        t = wall_time_of_cli_run(opts)
+        print(f"  {label:48s} median {statistics.median(t):.2f} s  (runs: "
+              + ", ".join(f"{x:.2f}" for x in t) + "; target < 5 s)")
+
+
+if __name__ == "__main__":
+    main()

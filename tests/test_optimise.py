@@ -1,0 +1,125 @@
+"""Optimisers: reproducible files, mutations that respect rp and the joint limits, clear errors."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import yaml
+
+from firmware_tools.batch import evaluate_population
+from firmware_tools.gait import load_gait
+from firmware_tools.optimise import make_optimiser, optimise
+from firmware_tools.optimise.base import SearchSpace
+from tests.test_cli import cli
+
+
+def strip_timestamp(text: str) -> str:
+    return re.sub(r"created: .*\n", "", text)
+
+
+@pytest.mark.parametrize("optimiser", ["ga", "cmaes"])
+def test_same_seed_same_files(tmp_path, optimiser):
+    out = tmp_path / "best.yaml"
+    files = (out, out.with_suffix(".history.csv"), out.with_suffix(".history.png"))
+
+    def run(seed):
+        res = cli("optimise", "--event", "sprint", "--optimiser", optimiser, "--out", str(out),
+                  "--generations", "12", "--population", "20", "--seed", str(seed), "--quiet")
+        assert res.returncode == 0, res.stderr
+        return [strip_timestamp(f.read_text()) if f.suffix == ".yaml" else f.read_bytes()
+                for f in files]
+
+    first = run(3)
+    assert run(3) == first  # byte for byte, timestamps aside
+    assert run(4)[0] != first[0]
+
+
+def test_written_gait_records_provenance_and_history(tmp_path, robot):
+    out = tmp_path / "g.yaml"
+    res = cli("optimise", "--event", "rotation", "--out", str(out), "--generations", "5",
+              "--optimiser", "ga", "--population", "10", "--seed", "1")
+    assert res.returncode == 0, res.stderr
+    gait = load_gait(out, robot)  # valid for this robot
+    assert gait.event == "rotation" and gait.name == "g"
+    prov = gait.provenance
+    assert prov["optimiser"] == "ga" and prov["seed"] == 1
+    assert prov["robot_sha256"] == robot.sha256 and prov["options"]["population"] == 10
+    assert gait.evaluation["fitness"] == "grounded" and gait.evaluation["valid"] is True
+    rows = out.with_suffix(".history.csv").read_text().splitlines()
+    assert rows[0].startswith("generation,evaluations,sigma,best1")
+    assert len(rows) == 1 + 5
+    evals = [int(r.split(",")[1]) for r in rows[1:]]
+    assert evals == [10, 15, 20, 25, 30]  # 10, then 10 - 5 elites per generation
+    assert out.with_suffix(".history.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("name", ["ga", "cmaes"])
+def test_candidates_keep_rp_and_stay_within_limits(robot, trot_sprint, name):
+    # A start gait sitting on its limits, and a large scale, so limits are tested.
+    start = trot_sprint.waypoints.copy()
+    start[0, 0] = robot.q_max_array
+    start[1, 2] = robot.q_min_array
+    space = SearchSpace(start, robot.q_min_array, robot.q_max_array)
+    opt = make_optimiser(name, space, 30, 0.5, seed=5, tau=20.0, elite=3)
+    for _ in range(6):
+        cands = opt.ask()
+        assert cands.shape[1:] == start.shape
+        assert np.all(cands >= robot.q_min_array) and np.all(cands <= robot.q_max_array)
+        res = evaluate_population(cands, trot_sprint.rp, robot, "sprint")
+        opt.tell(cands, res.score)
+    # The optimisers only ever see waypoints: rp is the driver's, passed unchanged.
+    result = optimise(make_optimiser(name, space, 30, 0.5, 5, 20.0, 3), trot_sprint.rp, robot,
+                      "sprint", "grounded", generations=3)
+    assert result.best_waypoints.shape == start.shape
+
+
+def test_ga_mutates_every_child_and_keeps_the_elite(robot, trot_sprint):
+    space = SearchSpace(trot_sprint.waypoints, robot.q_min_array, robot.q_max_array)
+    opt = make_optimiser("ga", space, 12, 0.01, seed=0, tau=50.0, elite=2)
+    first = opt.ask()
+    assert np.array_equal(first[0], trot_sprint.waypoints)  # generation 0 holds the start
+    scores = evaluate_population(first, trot_sprint.rp, robot, "sprint").score
+    opt.tell(first, scores)
+    kids = opt.ask()
+    assert len(kids) == 10
+    assert not any(np.array_equal(k, p) for k in kids for p in first)  # all mutated
+    best2 = first[np.argsort(-scores, kind="stable")[:2]]
+    pop_scores = opt.tell(kids, evaluate_population(kids, trot_sprint.rp, robot, "sprint").score)
+    assert np.array_equal(opt._pop[:2], best2) and len(pop_scores) == 12
+    assert opt.sigma == pytest.approx(0.01 * np.exp(-2 / 50.0))
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--population", "0"], "--population must be at least 2"),
+        (["--event", "walk"], "invalid choice: 'walk'"),
+        (["--generations", "0"], "--generations must be at least 1"),
+        (["--sigma0", "-1"], "--sigma0 must be a positive number"),
+        (["--optimiser", "ga", "--elite", "95"], "--elite must be in"),
+    ],
+)
+def test_impossible_options_fail_with_one_line(tmp_path, args, words):
+    base = ["optimise", "--out", str(tmp_path / "x.yaml")]
+    if "--event" not in args:
+        base += ["--event", "sprint"]
+    res = cli(*base, *args)
+    assert res.returncode != 0
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], res.stderr
+    assert not (tmp_path / "x.yaml").exists()
+
+
+def test_starting_gait_for_another_robot_fails_with_one_line(tmp_path, trot_sprint):
+    d = trot_sprint.to_dict()
+    d["robot"] = {"name": "other", "sha256": "f" * 64}
+    start = tmp_path / "other.yaml"
+    start.write_text(yaml.safe_dump(d))
+    res = cli("optimise", "--event", "sprint", "--from", str(start), "--out",
+              str(tmp_path / "x.yaml"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "robot.sha256" in lines[0] and "other.yaml" in lines[0]
+    assert not (tmp_path / "x.yaml").exists()
