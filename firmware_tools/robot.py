@@ -22,6 +22,13 @@ import numpy as np
 from firmware_tools import LEGS
 from firmware_tools.errors import FileFormatError
 from firmware_tools.fileio import load_yaml
+from firmware_tools.hardware import (
+    ActuatorModel,
+    ServoMap,
+    actuator_from_dict,
+    default_servo_map,
+    servo_map_from_dict,
+)
 from firmware_tools.schema import Reader
 
 ROBOT_FORMAT = "firmware-tools/robot@1"
@@ -42,7 +49,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
     "contact": ("r_e", "d_zs", "z_tol", "level_tol", "slip_tol"),
     "simulation": ("dt", "t_max"),
 }
-# Sections later layers add (servo map, actuator model, ...): kept and hashed as given.
+# Hardware sections (firmware_tools.hardware), kept as given and read on demand.
 _OPEN_SECTIONS = ("servos", "actuator", "runtime")
 
 
@@ -119,14 +126,26 @@ class RobotDescription:
 
     # ------------------------------------------------------------------- hash
     def canonical(self) -> dict[str, Any]:
-        """The canonical form: every model value, sections in a fixed order (no name)."""
+        """The canonical form of the model: every model value, sections in a fixed order.
+
+        Neither the name nor the hardware sections (servo wiring, actuator gains)
+        are part of it: they do not change what a gait does in the model."""
         out: dict[str, Any] = {"format": ROBOT_FORMAT}
         for section, keys in _SECTIONS.items():
             out[section] = {k: _canon(getattr(self, k)) for k in keys}
-        for section in _OPEN_SECTIONS:
-            if section in self.extra:
-                out[section] = _canon(self.extra[section])
         return out
+
+    @cached_property
+    def servo_map(self) -> ServoMap:
+        """Which CAN channel and id drive each joint (default: one channel, ids 1-12)."""
+        if "servos" not in self.extra:
+            return default_servo_map()
+        return servo_map_from_dict(self.extra["servos"], self.source)
+
+    @cached_property
+    def actuator(self) -> ActuatorModel:
+        """Encodable ranges and gains of the servos (defaults: the MIT protocol's)."""
+        return actuator_from_dict(self.extra.get("actuator", {}), self.source)
 
     @cached_property
     def sha256(self) -> str:
@@ -141,6 +160,7 @@ class RobotDescription:
     def to_yaml_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"format": ROBOT_FORMAT, "name": self.name}
         out.update({k: v for k, v in self.canonical().items() if k != "format"})
+        out.update({k: v for k, v in self.extra.items()})
         return out
 
 
@@ -183,7 +203,10 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> RobotDescripti
     for s, v in extra.items():
         r.mapping(v, s)
     _check_consistency(r, values)
-    return RobotDescription(**values, extra=extra, source=Path(path) if path else None)
+    robot = RobotDescription(**values, extra=extra, source=Path(path) if path else None)
+    robot.servo_map  # noqa: B018 - validate the hardware sections now, naming their fields
+    robot.actuator  # noqa: B018
+    return robot
 
 
 def _check_consistency(r: Reader, v: dict[str, Any]) -> None:

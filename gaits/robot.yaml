@@ -26,3 +26,23 @@ contact:
 simulation:
   dt: 0.005
   t_max: 10.0
+# Hardware (not part of the sha256: wiring and gains do not change the model).
+servos:
+  master_id: 0
+  channels:
+    can0: {bitrate: 1000000}   # other keys go to python-can (interface, channel, ...)
+  joints:                      # per leg (q1, q2, q3): [channel, CAN id]
+    FL: [[can0, 1], [can0, 2], [can0, 3]]
+    FR: [[can0, 4], [can0, 5], [can0, 6]]
+    RL: [[can0, 7], [can0, 8], [can0, 9]]
+    RR: [[can0, 10], [can0, 11], [can0, 12]]
+actuator:                      # MIT mini-cheetah protocol ranges
+  position: [-12.5, 12.5]      # rad
+  velocity: [-65.0, 65.0]      # rad/s
+  kp: [0.0, 500.0]             # N·m/rad
+  kd: [0.0, 5.0]               # N·m·s/rad
+  torque: [-18.0, 18.0]        # N·m
+  run_kp: 20.0                 # position gain while running a gait
+  run_kd: 0.5
+  damping_kd: 1.0              # safe stop: kp = 0, this kd, then exit motor mode
+  reply_timeout: 0.004         # s, to collect one cycle's replies (3 ms on the wire at 1 Mbit/s)

@@ -55,3 +55,44 @@ def test_field_errors(raw, edit, field, words):
     with pytest.raises(FileFormatError) as err:
         robot_from_dict(raw, "r.yaml")
     assert str(err.value).startswith(f"r.yaml: {field}:") and words in str(err.value)
+
+
+def test_hardware_sections_are_not_part_of_the_hash(raw, robot):
+    other = copy.deepcopy(raw)
+    other["servos"]["joints"]["FL"][0][1] = 42
+    other["actuator"]["run_kp"] = 30.0
+    r2 = robot_from_dict(other)
+    assert r2.sha256 == robot.sha256
+    assert r2.servo_map.joints[0] == ("can0", 42) and r2.actuator.run_kp == 30.0
+
+
+def test_default_servo_map(robot):
+    m = robot.servo_map
+    assert m.master_id == 0 and list(m.channels) == ["can0"]
+    assert m.channels["can0"].bitrate == 1_000_000
+    assert [sid for _, sid in m.joints] == list(range(1, 13))
+    assert m.describe(4) == "FR q2 (id 5 on can0)"
+
+
+@pytest.mark.parametrize(
+    ("edit", "field", "words"),
+    [
+        (lambda d: d["servos"]["joints"]["FR"].__setitem__(0, ["can0", 1]), "servos.joints.FR[0]",
+         "already FL q1"),
+        (lambda d: d["servos"]["joints"]["RL"].__setitem__(2, ["can9", 9]), "servos.joints.RL[2]",
+         "not in servos.channels"),
+        (lambda d: d["servos"].update(master_id=5), "servos.joints.FR[1]", "is the master id"),
+        (lambda d: d["servos"]["joints"]["RR"].__setitem__(1, ["can0", 0]), "servos.joints.RR[1]",
+         "must be in [1, 2047]"),
+        (lambda d: d["servos"]["joints"].pop("FL"), "servos.joints.FL", "missing"),
+        (lambda d: d["actuator"].update(run_kp=900.0), "actuator.run_kp", "encodable range"),
+        (lambda d: d["actuator"].update(kd=[5, 0]), "actuator.kd", "low < high"),
+        (lambda d: d["actuator"].update(gain=1), "actuator.gain", "unknown key"),
+    ],
+)
+def test_hardware_field_errors(raw, edit, field, words):
+    edit(raw)
+    with pytest.raises(FileFormatError) as err:
+        robot_from_dict(raw, "r.yaml")
+    assert str(err.value).startswith(f"r.yaml: {field}:"), str(err.value)
+    assert words in str(err.value)

@@ -1,0 +1,128 @@
+"""The calibration file: per joint ``raw = sign·q + offset`` (model angle q, servo angle raw).
+
+This module is the one place in the code where model angles become servo
+angles and back. The emulated robot's hidden mounting uses the same file shape::
+
+    format: firmware-tools/calibration@1
+    robot: {name: default, sha256: ...}
+    legs:
+      FL: {offset: [o1, o2, o3], sign: [1, -1, 1]}
+      FR: {...}
+      RL: {...}
+      RR: {...}
+    report: {...}     # residuals per mark, date, jig, tool version
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from firmware_tools import JOINTS, LEGS
+from firmware_tools.fileio import atomic_write_text, dump_yaml, load_yaml
+from firmware_tools.robot import RobotDescription
+from firmware_tools.schema import Reader, _kind
+
+CALIBRATION_FORMAT = "firmware-tools/calibration@1"
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Offsets (rad) and signs (+1 / -1) per joint, shaped (leg, joint) = (4, 3)."""
+
+    offset: np.ndarray
+    sign: np.ndarray
+    robot: dict[str, Any] | None = None
+    report: dict[str, Any] | None = None
+    source: Path | None = field(default=None, compare=False)
+
+    @classmethod
+    def identity(cls, robot: RobotDescription | None = None) -> Calibration:
+        return cls(np.zeros((4, 3)), np.ones((4, 3), dtype=int),
+                   robot.reference() if robot else None)
+
+    def to_raw(self, q: np.ndarray) -> np.ndarray:
+        """Model angles (..., 4, 3) -> raw servo angles: ``sign·q + offset``."""
+        return self.sign * np.asarray(q, dtype=float) + self.offset
+
+    def to_model(self, raw: np.ndarray) -> np.ndarray:
+        """Raw servo angles (..., 4, 3) -> model angles: ``sign·(raw - offset)``."""
+        return self.sign * (np.asarray(raw, dtype=float) - self.offset)
+
+    def velocity_to_raw(self, dq: np.ndarray) -> np.ndarray:
+        return self.sign * np.asarray(dq, dtype=float)
+
+    def velocity_to_model(self, draw: np.ndarray) -> np.ndarray:
+        return self.sign * np.asarray(draw, dtype=float)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"format": CALIBRATION_FORMAT}
+        if self.robot is not None:
+            out["robot"] = dict(self.robot)
+        out["legs"] = {
+            leg: {"offset": [float(v) for v in self.offset[i]],
+                  "sign": [int(v) for v in self.sign[i]]}
+            for i, leg in enumerate(LEGS)
+        }
+        if self.report is not None:
+            out["report"] = self.report
+        return out
+
+    def save(self, path: str | Path) -> Path:
+        """Write atomically; a calibration being replaced is kept as ``PATH.bak``."""
+        return atomic_write_text(path, dump_yaml(self.to_dict()), backup=True)
+
+
+def calibration_from_dict(data: Any, path: str | Path | None = None,
+                          robot: RobotDescription | None = None) -> Calibration:
+    r = Reader(path)
+    data = r.mapping(data, None)
+    r.only_keys(data, ("format", "robot", "legs", "report"), None)
+    fmt = r.key(data, "format", None)
+    if fmt != CALIBRATION_FORMAT:
+        raise r.fail("format", f"expected {CALIBRATION_FORMAT!r}, got {fmt!r}")
+    ref = None
+    if data.get("robot") is not None:
+        ref = dict(r.mapping(data["robot"], "robot"))
+        for k in ("name", "sha256"):
+            r.string(r.key(ref, k, "robot"), f"robot.{k}")
+        if robot is not None and ref["sha256"] != robot.sha256:
+            raise r.fail("robot.sha256",
+                         f"made for robot {ref['name']!r} ({ref['sha256'][:12]}…), not the robot "
+                         f"in use {robot.name!r} ({robot.sha256[:12]}…)")
+    legs = r.mapping(r.key(data, "legs", None), "legs")
+    r.only_keys(legs, LEGS, "legs")
+    offset = np.zeros((4, 3))
+    sign = np.zeros((4, 3), dtype=int)
+    for i, leg in enumerate(LEGS):
+        entry = r.mapping(r.key(legs, leg, "legs"), f"legs.{leg}")
+        r.only_keys(entry, ("offset", "sign"), f"legs.{leg}")
+        offset[i] = r.vector(r.key(entry, "offset", f"legs.{leg}"), f"legs.{leg}.offset", 3)
+        signs = r.key(entry, "sign", f"legs.{leg}")
+        if not isinstance(signs, list) or len(signs) != 3:
+            raise r.fail(f"legs.{leg}.sign", f"must list 3 signs (1 or -1), got {_kind(signs)}")
+        for j, s in enumerate(signs):
+            if isinstance(s, bool) or s not in (1, -1) or not isinstance(s, (int, float)):
+                raise r.fail(f"legs.{leg}.sign[{j}]",
+                             f"{JOINTS[j]}: a sign must be 1 or -1, got {_kind(s)}")
+            sign[i, j] = int(s)
+    report = data.get("report")
+    if report is not None:
+        report = dict(r.mapping(report, "report"))
+    return Calibration(offset, sign, ref, report, Path(path) if path else None)
+
+
+def load_calibration(path: str | Path, robot: RobotDescription | None = None) -> Calibration:
+    """Read and validate a calibration (with ``robot``: refuse another robot's)."""
+    return calibration_from_dict(load_yaml(path), path, robot)
+
+
+def random_mounting(rng: np.random.Generator, robot: RobotDescription | None = None,
+                    max_offset: float = np.pi / 2) -> Calibration:
+    """A random hidden mounting for the emulated robot: offsets within ±max_offset, random signs."""
+    return Calibration(rng.uniform(-max_offset, max_offset, size=(4, 3)),
+                       rng.choice([-1, 1], size=(4, 3)),
+                       robot.reference() if robot else None)

@@ -1,0 +1,99 @@
+"""Options and set-up shared by the commands that talk to the servos.
+
+``--bus virtual`` starts the emulated robot (``hil/``) in-process, with a hidden
+mounting from ``--emulator-truth FILE`` or ``--emulator-seed N``; ``--bus can``
+(the default) opens real adapters through python-can's configuration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from firmware_tools.bus.servobus import CanTrace, ServoBus
+from firmware_tools.calibration_file import Calibration, load_calibration, random_mounting
+from firmware_tools.errors import UserError
+from firmware_tools.robot import RobotDescription
+
+
+def add_bus_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("servo bus")
+    g.add_argument("--bus", choices=("can", "virtual"), default="can",
+                   help="can: real adapters via python-can (default); virtual: the emulated "
+                   "robot in-process")
+    g.add_argument("--interface", help="python-can interface for every channel (socketcan, "
+                   "pcan, slcan, gs_usb, ...; default: robot description, then python-can's "
+                   "config file / $CAN_INTERFACE)")
+    g.add_argument("--channel", action="append", default=[], metavar="NAME=CHANNEL",
+                   help="adapter channel of a robot channel, e.g. can0=can1 (repeatable)")
+    g.add_argument("--can-log", metavar="FILE",
+                   help="record every frame, both directions (.log candump, .asc, .blf, .csv)")
+    g.add_argument("--emulator-truth", metavar="FILE",
+                   help="virtual bus: the emulated robot's hidden mounting (calibration shape)")
+    g.add_argument("--emulator-seed", type=int, default=1,
+                   help="virtual bus: seed of a random hidden mounting (default 1)")
+
+
+@dataclass
+class BusSession:
+    bus: ServoBus
+    emulator: Any | None  # hil.emulator.EmulatedRobot on the virtual bus
+    trace: CanTrace | None
+
+
+def emulator_mounting(args: argparse.Namespace, robot: RobotDescription) -> Calibration:
+    if args.emulator_truth:
+        return load_calibration(args.emulator_truth)
+    return random_mounting(np.random.default_rng(args.emulator_seed), robot)
+
+
+def _channel_overrides(values: list[str]) -> dict[str, str]:
+    out = {}
+    for v in values:
+        name, sep, chan = v.partition("=")
+        if not sep or not name or not chan:
+            raise UserError(f"--channel must look like NAME=CHANNEL, got {v!r}")
+        out[name] = chan
+    return out
+
+
+@contextlib.contextmanager
+def open_bus(args: argparse.Namespace, robot: RobotDescription,
+             emulator_options: dict[str, Any] | None = None) -> Iterator[BusSession]:
+    """The servo bus (and, on ``--bus virtual``, the emulated robot); always closed after,
+    with the CAN trace flushed, whatever happens inside."""
+    emulator = None
+    trace = None
+    bus = None
+    try:
+        overrides = _channel_overrides(args.channel)
+        unknown = set(overrides) - set(robot.servo_map.channels)
+        if unknown:
+            raise UserError(f"--channel names unknown robot channel(s): {', '.join(unknown)}")
+        if args.bus == "virtual":
+            from hil.emulator import EmulatedRobot
+
+            emulator = EmulatedRobot(robot.servo_map, robot.actuator,
+                                     emulator_mounting(args, robot),
+                                     **(emulator_options or {})).start()
+            overrides = emulator.bus_channels()
+            interface = "virtual"
+        else:
+            interface = args.interface
+        if args.can_log:
+            trace = CanTrace(args.can_log)
+        bus = ServoBus.open(robot.servo_map, robot.actuator, interface=interface,
+                            channels=overrides, trace=trace)
+        yield BusSession(bus, emulator, trace)
+    finally:
+        if bus is not None:
+            bus.close()
+        if trace is not None:
+            trace.close()
+        if emulator is not None:
+            emulator.stop()

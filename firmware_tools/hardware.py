@@ -1,0 +1,158 @@
+"""The robot's hardware configuration: servo map and actuator model (robot description).
+
+Kept apart from the model (geometry, masses, limits): wiring and gains do not
+change what a gait does in the model, so they are not part of the robot hash
+that gait tables record. Sections of the robot YAML::
+
+    servos:
+      master_id: 0
+      channels: {can0: {bitrate: 1000000}}   # other keys go to python-can (interface, ...)
+      joints:                                # per leg, (q1, q2, q3): [channel, CAN id]
+        FL: [[can0, 1], [can0, 2], [can0, 3]]
+        ...
+    actuator:
+      position: [-12.5, 12.5]                # encodable ranges (MIT protocol)
+      velocity: [-65, 65]
+      kp: [0, 500]
+      kd: [0, 5]
+      torque: [-18, 18]
+      run_kp: 20.0                           # runtime gains
+      run_kd: 0.5
+      damping_kd: 1.0                        # safe stop: kp = 0, this kd
+      reply_timeout: 0.004                   # s, to collect a cycle's replies
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from firmware_tools import JOINTS, LEGS
+from firmware_tools.schema import Reader
+
+DEFAULT_BITRATE = 1_000_000
+
+
+@dataclass(frozen=True)
+class ActuatorRanges:
+    """Encodable ranges of the actuator model (what a frame can carry)."""
+
+    position: tuple[float, float] = (-12.5, 12.5)
+    velocity: tuple[float, float] = (-65.0, 65.0)
+    kp: tuple[float, float] = (0.0, 500.0)
+    kd: tuple[float, float] = (0.0, 5.0)
+    torque: tuple[float, float] = (-18.0, 18.0)
+
+    def step(self, name: str, bits: int) -> float:
+        """One quantisation step of ``name`` sent on ``bits`` bits."""
+        lo, hi = getattr(self, name)
+        return (hi - lo) / ((1 << bits) - 1)
+
+
+@dataclass(frozen=True)
+class ActuatorModel:
+    ranges: ActuatorRanges = ActuatorRanges()
+    run_kp: float = 20.0
+    run_kd: float = 0.5
+    damping_kd: float = 1.0
+    reply_timeout: float = 0.004
+
+
+@dataclass(frozen=True)
+class ServoChannel:
+    name: str
+    bitrate: int = DEFAULT_BITRATE
+    options: dict[str, Any] = field(default_factory=dict)  # passed to can.Bus
+
+
+@dataclass(frozen=True)
+class ServoMap:
+    """Which CAN channel and id drive each of the 12 joints (order FL q1 ... RR q3)."""
+
+    master_id: int
+    channels: dict[str, ServoChannel]
+    joints: tuple[tuple[str, int], ...]  # 12 x (channel name, CAN id)
+
+    def ids_on(self, channel: str) -> list[int]:
+        return [i for ch, i in self.joints if ch == channel]
+
+    def joint_name(self, index: int) -> str:
+        return f"{LEGS[index // 3]} {JOINTS[index % 3]}"
+
+    def describe(self, index: int) -> str:
+        ch, sid = self.joints[index]
+        return f"{self.joint_name(index)} (id {sid} on {ch})"
+
+
+def default_servo_map() -> ServoMap:
+    """All 12 servos on one channel at 1 Mbit/s, ids 1-12 in the order FL q1 ... RR q3."""
+    return ServoMap(0, {"can0": ServoChannel("can0")},
+                    tuple(("can0", i + 1) for i in range(12)))
+
+
+def servo_map_from_dict(data: Any, path: str | Path | None) -> ServoMap:
+    r = Reader(path)
+    sec = r.mapping(data, "servos")
+    r.only_keys(sec, ("master_id", "channels", "joints"), "servos")
+    master = r.integer(sec.get("master_id", 0), "servos.master_id", 0, 0x7FF)
+    chans_raw = r.mapping(r.key(sec, "channels", "servos"), "servos.channels")
+    channels = {}
+    for name, cfg in chans_raw.items():
+        where = f"servos.channels.{name}"
+        cfg = dict(r.mapping(cfg or {}, where))
+        bitrate = r.integer(cfg.pop("bitrate", DEFAULT_BITRATE), f"{where}.bitrate", 10_000,
+                            8_000_000)
+        channels[str(name)] = ServoChannel(str(name), bitrate, cfg)
+    if not channels:
+        raise r.fail("servos.channels", "needs at least one channel")
+    joints_raw = r.mapping(r.key(sec, "joints", "servos"), "servos.joints")
+    r.only_keys(joints_raw, LEGS, "servos.joints")
+    joints: list[tuple[str, int]] = []
+    seen: dict[tuple[str, int], str] = {}
+    for leg in LEGS:
+        entries = r.key(joints_raw, leg, "servos.joints")
+        if not isinstance(entries, list) or len(entries) != 3:
+            raise r.fail(f"servos.joints.{leg}", "must list 3 [channel, id] pairs (q1, q2, q3)")
+        for j, entry in enumerate(entries):
+            where = f"servos.joints.{leg}[{j}]"
+            if not isinstance(entry, list) or len(entry) != 2:
+                raise r.fail(where, "must be [channel, CAN id]")
+            ch = str(entry[0])
+            if ch not in channels:
+                raise r.fail(where, f"channel {ch!r} is not in servos.channels")
+            sid = r.integer(entry[1], where, 1, 0x7FF)
+            if sid == master:
+                raise r.fail(where, f"id {sid} is the master id")
+            if (ch, sid) in seen:
+                raise r.fail(where, f"id {sid} on {ch} is already {seen[(ch, sid)]}")
+            seen[(ch, sid)] = f"{leg} {JOINTS[j]}"
+            joints.append((ch, sid))
+    return ServoMap(master, channels, tuple(joints))
+
+
+def actuator_from_dict(data: Any, path: str | Path | None) -> ActuatorModel:
+    r = Reader(path)
+    sec = r.mapping(data, "actuator")
+    r.only_keys(sec, ("position", "velocity", "kp", "kd", "torque", "run_kp", "run_kd",
+                      "damping_kd", "reply_timeout"), "actuator")
+    ranges = {}
+    for k in ("position", "velocity", "kp", "kd", "torque"):
+        if k in sec:
+            lo, hi = r.vector(sec[k], f"actuator.{k}", 2)
+            if not lo < hi:
+                raise r.fail(f"actuator.{k}", f"needs low < high, got [{lo}, {hi}]")
+            ranges[k] = (lo, hi)
+    scalars = {}
+    for k in ("run_kp", "run_kd", "damping_kd", "reply_timeout"):
+        if k in sec:
+            scalars[k] = r.number(sec[k], f"actuator.{k}", non_negative=True)
+    model = ActuatorModel(ActuatorRanges(**ranges), **scalars)
+    for name, value in (("run_kp", model.run_kp), ("run_kd", model.run_kd),
+                        ("damping_kd", model.damping_kd)):
+        rng = model.ranges.kp if name == "run_kp" else model.ranges.kd
+        if not rng[0] <= value <= rng[1]:
+            raise r.fail(f"actuator.{name}", f"{value} outside the encodable range {list(rng)}")
+    if model.reply_timeout <= 0:
+        raise r.fail("actuator.reply_timeout", "must be > 0")
+    return model
