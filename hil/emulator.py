@@ -97,13 +97,14 @@ class EmulatedRobot:
         self.set_model_angles(np.zeros((4, 3)))
 
     # ------------------------------------------------------------ the world
-    def set_model_angles(self, q: np.ndarray) -> None:
-        """Place every joint (a person moving limp legs): model angles (4, 3)."""
+    def set_model_angles(self, q: np.ndarray, legs: list[int] | None = None) -> None:
+        """Place joints by hand (limp legs): model angles (4, 3); only ``legs`` if given."""
         raw = self.mounting.to_raw(np.asarray(q, dtype=float)).reshape(12)
         with self._lock:
-            for s, r in zip(self.servos, raw, strict=True):
-                s.phys = float(r) + s.zero
-                s.vel = 0.0
+            for i, (s, r) in enumerate(zip(self.servos, raw, strict=True)):
+                if legs is None or i // 3 in legs:
+                    s.phys = float(r) + s.zero
+                    s.vel = 0.0
 
     def model_angles(self) -> np.ndarray:
         """Where the joints truly are, in model angles (4, 3)."""
@@ -163,7 +164,9 @@ class EmulatedRobot:
         due: list[tuple[float, int, can.Message]] = []  # late replies
         seq = 0
         while self._running:
-            timeout = 0.02
+            # Short waits: on a virtual machine an idle vCPU can take tens of ms to
+            # wake for a frame; waking every millisecond keeps the answers prompt.
+            timeout = 0.001
             if due:
                 timeout = max(0.0, min(timeout, due[0][0] - time.perf_counter()))
             msg = bus.recv(timeout)

@@ -15,7 +15,9 @@ from firmware_tools import __version__
 from firmware_tools.errors import UserError
 
 # One module per subcommand in this package, each with ``add_parser(subparsers)`` and ``run(args)``.
-COMMANDS: tuple[str, ...] = ("evaluate", "optimise", "trot", "robot", "servos", "demo")
+COMMANDS: tuple[str, ...] = (
+    "evaluate", "optimise", "trot", "calibrate", "robot", "servos", "demo",
+)
 
 EXIT_USER_ERROR = 2
 
