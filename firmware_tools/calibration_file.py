@@ -120,6 +120,12 @@ def load_calibration(path: str | Path, robot: RobotDescription | None = None) ->
     return calibration_from_dict(load_yaml(path), path, robot)
 
 
+def default_calibration_path(robot: RobotDescription) -> Path:
+    """The robot's current calibration: ``<robot folder>/calibration/<robot name>.yaml``."""
+    folder = robot.source.parent if robot.source else Path.cwd()
+    return folder / "calibration" / f"{robot.name}.yaml"
+
+
 def random_mounting(rng: np.random.Generator, robot: RobotDescription | None = None,
                     max_offset: float = np.pi / 2) -> Calibration:
     """A random hidden mounting for the emulated robot: offsets within ±max_offset, random signs."""

@@ -154,6 +154,9 @@ class GaitEngine:
         """Whole cycles completed by every leg."""
         return int(self.advances.min()) // self.K
 
+    def all_grounded(self) -> bool:
+        return bool(self.grounded.all())
+
     def start_indices(self) -> np.ndarray:
         """Each leg's starting waypoint index, (4,)."""
         return np.where(GROUP == 0, self.s0, self.s1).astype(np.int64)

@@ -77,6 +77,7 @@ class EmulatedRobot:
         channels: dict[str, str] | None = None,
         watchdog: float = 0.1,
         seed: int = 0,
+        initial_pose: tuple[float, float, float] = (0.0, 0.6, 1.6),
     ) -> None:
         self.map = servo_map
         self.codec = MitCodec(actuator.ranges)
@@ -94,7 +95,7 @@ class EmulatedRobot:
         self._threads: list[threading.Thread] = []
         self._buses: dict[str, can.BusABC] = {}
         self._running = False
-        self.set_model_angles(np.zeros((4, 3)))
+        self.set_model_angles(np.tile(initial_pose, (4, 1)))  # legs folded, limp
 
     # ------------------------------------------------------------ the world
     def set_model_angles(self, q: np.ndarray, legs: list[int] | None = None) -> None:

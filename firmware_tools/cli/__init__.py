@@ -16,7 +16,7 @@ from firmware_tools.errors import UserError
 
 # One module per subcommand in this package, each with ``add_parser(subparsers)`` and ``run(args)``.
 COMMANDS: tuple[str, ...] = (
-    "evaluate", "optimise", "trot", "calibrate", "robot", "servos", "demo",
+    "evaluate", "optimise", "trot", "calibrate", "upload", "run", "robot", "servos", "demo",
 )
 
 EXIT_USER_ERROR = 2

@@ -14,18 +14,12 @@ from firmware_tools.calibration import (
     format_table,
     verify,
 )
-from firmware_tools.calibration_file import load_calibration
+from firmware_tools.calibration_file import default_calibration_path, load_calibration
 from firmware_tools.cli import add_robot_option
 from firmware_tools.cli._bus import add_bus_options, open_bus
 from firmware_tools.errors import UserError
 from firmware_tools.jig import load_jig
 from firmware_tools.robot import RobotDescription, load_robot
-
-
-def default_calibration_path(robot: RobotDescription) -> Path:
-    """The robot's current calibration: ``<robot folder>/calibration/<robot name>.yaml``."""
-    folder = robot.source.parent if robot.source else Path.cwd()
-    return folder / "calibration" / f"{robot.name}.yaml"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

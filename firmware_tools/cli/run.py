@@ -1,0 +1,95 @@
+"""``firmware-tools run NAME|GAIT.yaml``: run a gait on the robot (or the emulated one)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from firmware_tools.cli import add_robot_option
+from firmware_tools.cli._bus import add_bus_options, open_bus
+from firmware_tools.cli.upload import add_store_options, load_current_calibration, store_path
+from firmware_tools.errors import UserError
+from firmware_tools.robot import load_robot
+from firmware_tools.runtime import Runtime, RuntimeSettings, check_rate
+from firmware_tools.store import check_gait_for_upload, resolve
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "run", help="run a gait (sprint / rotation) on the servos",
+        description="Pre-flight (bus capacity, every servo answers, calibration), move to the "
+        "start pose, run the gait at a fixed rate, stop with four feet down. Ctrl-C stops at "
+        "the next point with four feet down; a second Ctrl-C or SIGTERM stops at once "
+        "(damping, then motor mode off). Exit 0 on a normal or controlled stop, 3 on a "
+        "safety stop, 4 when the pre-flight fails.")
+    p.add_argument("gait", metavar="NAME|GAIT.yaml", help="an installed gait, or a gait file")
+    add_robot_option(p)
+    add_store_options(p)
+    add_bus_options(p)
+    p.add_argument("--rate", type=float, default=200.0, help="loop rate, Hz (200)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--cycles", type=int, help="gait cycles to run (default 3)")
+    g.add_argument("--duration", type=float, help="seconds of gait to run")
+    p.add_argument("--log", metavar="FILE.rrd", help="record the run for the rerun viewer")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    if not args.rate > 0:
+        raise UserError(f"--rate must be > 0, got {args.rate}")
+    if args.cycles is not None and args.cycles < 1:
+        raise UserError(f"--cycles must be at least 1, got {args.cycles}")
+    if args.duration is not None and not args.duration > 0:
+        raise UserError(f"--duration must be > 0, got {args.duration}")
+    check_rate(robot, args.rate)
+    gait = resolve(args.gait, store_path(args, robot), robot)
+    cal = load_current_calibration(args, robot)
+    check_gait_for_upload(gait, robot, cal)  # the same checks as an upload
+    settings = RuntimeSettings(rate=args.rate, duration=args.duration,
+                               cycles=args.cycles if args.cycles or args.duration else 3)
+    recorder = None
+    if args.log:
+        from firmware_tools.recording import RunRecorder
+
+        recorder = RunRecorder(args.log, robot, gait, args.rate)
+    try:
+        with open_bus(args, robot) as s:
+            rt = Runtime(gait, robot, cal, s.bus, settings, recorder)
+            summary = _with_signals(rt)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    print(summary.format())
+    if args.log:
+        print(f"rerun log: {args.log}  (firmware-tools replay {args.log})")
+    if args.can_log:
+        print(f"CAN trace: {args.can_log}")
+    return summary.exit_code
+
+
+def _with_signals(rt: Runtime):  # noqa: ANN202
+    presses = 0
+
+    def on_sigint(signum: int, frame: object) -> None:
+        nonlocal presses
+        presses += 1
+        if presses == 1:
+            rt.request_stop("Ctrl-C")
+            print("stopping at the next point with four feet down (Ctrl-C again: stop now)",
+                  file=sys.stderr)
+        else:
+            rt.abort("second Ctrl-C")
+
+    def on_sigterm(signum: int, frame: object) -> None:
+        rt.abort("SIGTERM")
+
+    old_int = signal.signal(signal.SIGINT, on_sigint)
+    old_term = signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        print(f"running {rt.gait.name!r} at {rt.s.rate:g} Hz", flush=True)
+        return rt.run()
+    finally:
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)

@@ -1,0 +1,252 @@
+"""rerun logging: runs, simulations and optimiser progress, batched so the loop stays fast.
+
+Timelines: ``time`` (seconds, a duration) and ``tick`` (a sequence). Entities:
+
+- ``joints/{LEG}/{q1,q2,q3}/setpoint`` and ``.../feedback`` (rad, model angles;
+  feedback only on the robot), scalars;
+- ``robot/body`` (static) and ``robot/legs`` (hip, coxa end, knee, foot of each leg
+  as line strips, from the FK), in the robot frame, ``RIGHT_HAND_Z_UP``;
+- ``feet/{LEG}`` points, green when grounded, orange in swing; ``cg``; ``support``
+  (the support line or polygon of the grounded feet); ``stability/distance``
+  (the CG's distance to the support, m) scalar;
+- ``events`` text log: lift-off, touch-down, cycle ends, faults;
+- ``optimiser/best/{1..5}``, ``optimiser/mean`` on the ``generation`` timeline.
+
+The loop only appends to a buffer; a worker thread turns a batch into
+``send_columns`` calls every ``flush_interval`` seconds. :meth:`close` (called on
+every path, fault and signal included) sends what is left and flushes the file.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from firmware_tools import JOINTS, LEGS, kinematics
+from firmware_tools.fitness import support_distance
+from firmware_tools.robot import RobotDescription
+
+os.environ.setdefault("RERUN_ANALYTICS", "off")
+
+GROUNDED = np.array([40, 180, 70, 255], dtype=np.uint8)
+SWING = np.array([240, 140, 30, 255], dtype=np.uint8)
+
+
+def open_stream(path: str | Path, name: str):  # noqa: ANN201 - rerun.RecordingStream
+    """A recording stream writing to ``path`` (an .rrd file)."""
+    import rerun as rr
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("firmware_tools")
+    rec.save(str(path))
+    rec.send_recording_name(name)
+    return rec
+
+
+class RunRecorder:
+    """Logs a run or a simulation (see the module docstring); cheap per tick."""
+
+    def __init__(self, path: str | Path, robot: RobotDescription, gait: object, rate: float,
+                 flush_interval: float = 0.25, with_feedback: bool = True) -> None:
+        import rerun as rr
+
+        self.rr = rr
+        self.path = Path(path)
+        self.robot = robot
+        self.with_feedback = with_feedback
+        self.rec = open_stream(path, f"{getattr(gait, 'name', 'gait')}")
+        self._buf: list[tuple] = []
+        self._interval_ticks = max(1, int(flush_interval * rate))
+        self._queue: queue.Queue = queue.Queue()
+        self._worker = threading.Thread(target=self._work, name="rerun-recorder", daemon=True)
+        self._worker.start()
+        self.ticks = 0
+        self.events: list[tuple[float, str, str]] = []
+        self._closed = False
+        rec = self.rec
+        rec.log("robot", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        m = robot.mounts
+        body = [m[0], m[1], m[3], m[2], m[0]]  # FL, FR, RR, RL: the hip mounts
+        rec.log("robot/body", rr.LineStrips3D([body], colors=[[120, 120, 200, 255]]),
+                static=True)
+        for leg in LEGS:
+            for j in JOINTS:
+                rec.log(f"joints/{leg}/{j}/setpoint", rr.SeriesLines(names=f"{leg} {j} setpoint"),
+                        static=True)
+
+    # ------------------------------------------------------------ from the loop
+    def tick(self, tick: int, t: float, setpoint: np.ndarray, feedback: np.ndarray | None,
+             grounded: np.ndarray, targets: np.ndarray) -> None:
+        self._buf.append((tick, t, setpoint.copy(),
+                          None if feedback is None else feedback.copy(), grounded.copy()))
+        self.ticks += 1
+        if len(self._buf) >= self._interval_ticks:
+            self._queue.put(self._buf)
+            self._buf = []
+
+    def event(self, t: float, text: str, level: str = "info") -> None:
+        rr = self.rr
+        self.events.append((t, text, level))
+        lvl = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN,
+               "error": rr.TextLogLevel.ERROR}.get(level, rr.TextLogLevel.INFO)
+        self._queue.put(("event", t, self.ticks, text, lvl))
+
+    def close(self) -> None:
+        """Send what is buffered and flush the file (every path, faults included)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._buf:
+            self._queue.put(self._buf)
+            self._buf = []
+        self._queue.put(None)
+        self._worker.join(timeout=30)
+        self.rec.flush()
+        self.rec.disconnect()
+
+    # ------------------------------------------------------------- the worker
+    def _work(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            try:
+                if isinstance(item, tuple):
+                    _, t, tick, text, lvl = item
+                    self.rec.set_time("time", duration=t)
+                    self.rec.set_time("tick", sequence=tick)
+                    self.rec.log("events", self.rr.TextLog(text, level=lvl))
+                else:
+                    self._send_batch(item)
+            except Exception as exc:  # noqa: BLE001 - logging must never stop the robot
+                self.rec.log("events", self.rr.TextLog(f"logging error: {exc}",
+                                                       level=self.rr.TextLogLevel.WARN))
+
+    def _send_batch(self, batch: list[tuple]) -> None:
+        rr, rec = self.rr, self.rec
+        ticks = np.array([b[0] for b in batch], dtype=np.int64)
+        times = np.array([b[1] for b in batch], dtype=np.float64)
+        sp = np.array([b[2] for b in batch])  # (N, 4, 3)
+        has_fb = self.with_feedback and batch[0][3] is not None
+        fb = np.array([b[3] for b in batch]) if has_fb else None
+        grounded = np.array([b[4] for b in batch], dtype=bool)  # (N, 4)
+        n = len(batch)
+        idx = [rr.TimeColumn("time", duration=times), rr.TimeColumn("tick", sequence=ticks)]
+        for i, leg in enumerate(LEGS):
+            for j, jn in enumerate(JOINTS):
+                rec.send_columns(f"joints/{leg}/{jn}/setpoint", indexes=idx,
+                                 columns=rr.Scalars.columns(scalars=sp[:, i, j]))
+                if fb is not None:
+                    rec.send_columns(f"joints/{leg}/{jn}/feedback", indexes=idx,
+                                     columns=rr.Scalars.columns(scalars=fb[:, i, j]))
+        pose = fb if fb is not None else sp
+        pts = kinematics.leg_points(pose, self.robot)  # (N, 4, 4, 3)
+        rec.send_columns("robot/legs", indexes=idx,
+                         columns=rr.LineStrips3D.columns(strips=list(pts.reshape(n * 4, 4, 3)))
+                         .partition([4] * n))
+        feet = pts[:, :, 3, :]
+        for i, leg in enumerate(LEGS):
+            colors = np.where(grounded[:, i, None], GROUNDED, SWING)
+            rec.send_columns(f"feet/{leg}", indexes=idx,
+                             columns=rr.Points3D.columns(positions=feet[:, i], colors=colors,
+                                                         radii=np.full(n, self.robot.r_e)))
+        cg = kinematics.cg(pose, self.robot)
+        rec.send_columns("cg", indexes=idx, columns=rr.Points3D.columns(
+            positions=cg, radii=np.full(n, 0.008), colors=np.tile([220, 30, 30, 255], (n, 1))))
+        strips, dist = [], np.empty(n)
+        for r in range(n):
+            g = grounded[r]
+            dist[r] = support_distance(cg[r, 0], cg[r, 1], feet[r, :, 0], feet[r, :, 1], g)
+            strips.append(_support_strip(feet[r], g))
+        rec.send_columns("support", indexes=idx,
+                         columns=rr.LineStrips3D.columns(strips=strips).partition([1] * n))
+        rec.send_columns("stability/distance", indexes=idx, columns=rr.Scalars.columns(
+            scalars=np.where(np.isfinite(dist), dist, np.nan)))
+
+
+def _support_strip(feet: np.ndarray, grounded: np.ndarray) -> np.ndarray:
+    """The grounded feet as a closed outline (a line for 2, hull order for 3-4)."""
+    p = feet[grounded]
+    if len(p) < 3:
+        return p if len(p) else np.zeros((0, 3))
+    c = p[:, :2].mean(axis=0)
+    order = np.argsort(np.arctan2(p[:, 1] - c[1], p[:, 0] - c[0]))
+    p = p[order]
+    return np.vstack([p, p[:1]])
+
+
+class OptimiserRecorder:
+    """The report's Figure 7 in rerun: best 5 scores per generation, and their mean."""
+
+    def __init__(self, path: str | Path, name: str) -> None:
+        self.rec = open_stream(path, name)
+        self.rows: list[object] = []
+
+    def generation(self, rec: object) -> None:
+        self.rows.append(rec)
+
+    def close(self) -> None:
+        import rerun as rr
+
+        if self.rows:
+            gens = np.array([r.generation for r in self.rows], dtype=np.int64)
+            evals = np.array([r.evaluations for r in self.rows], dtype=np.int64)
+            idx = [rr.TimeColumn("generation", sequence=gens),
+                   rr.TimeColumn("evaluations", sequence=evals)]
+            for k in range(5):
+                vals = np.array([r.best5[k] if len(r.best5) > k else np.nan for r in self.rows])
+                vals = np.where(np.isfinite(vals), vals, np.nan)
+                self.rec.send_columns(f"optimiser/best/{k + 1}", indexes=idx,
+                                      columns=rr.Scalars.columns(scalars=vals))
+            self.rec.send_columns("optimiser/mean", indexes=idx, columns=rr.Scalars.columns(
+                scalars=np.array([r.mean for r in self.rows])))
+            self.rec.send_columns("optimiser/best_so_far", indexes=idx, columns=rr.Scalars.columns(
+                scalars=np.array([r.best_so_far for r in self.rows])))
+        self.rec.flush()
+        self.rec.disconnect()
+
+
+# ------------------------------------------------------------------ reading
+
+
+def read_rrd(path: str | Path) -> dict[str, list]:
+    """Every temporal entity of an .rrd (rerun's own reader): entity -> list of record batches."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list] = {}
+    for chunk in RrdReader(str(path)).stream().collect().stream():
+        out.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    return out
+
+
+def scalar_series(batches: list, index: str = "tick") -> tuple[np.ndarray, np.ndarray]:
+    """(index values, scalar values) of a scalar entity, sorted by the index."""
+    idx, vals = [], []
+    for rb in batches:
+        names = rb.schema.names
+        col = next((n for n in names if n.endswith("scalars")), None)
+        if col is None or index not in names:
+            continue  # the static series style
+        idx.extend(rb.column(names.index(index)).to_pylist())
+        for v in rb.column(names.index(col)).to_pylist():
+            vals.append(v[0] if isinstance(v, list) else v)
+    order = np.argsort(idx, kind="stable")
+    return np.array(idx)[order], np.array(vals, dtype=float)[order]
+
+
+def text_log(batches: list) -> list[tuple[float, str]]:
+    """(time in s, text) of a text-log entity, in time order."""
+    out = []
+    for rb in batches:
+        names = rb.schema.names
+        if "time" not in names or "TextLog:text" not in names:
+            continue
+        times = rb.column(names.index("time")).cast("int64").to_pylist()  # ns
+        texts = rb.column(names.index("TextLog:text")).to_pylist()
+        for t, txt in zip(times, texts, strict=True):
+            out.append((t / 1e9, txt[0] if isinstance(txt, list) else txt))
+    return sorted(out, key=lambda x: x[0])
