@@ -82,9 +82,10 @@ def sample_raw(bus: ServoBus, operator: Operator, settings: CalibrationSettings,
             operator.between_samples()
             time.sleep(settings.sample_interval)
         res = bus.read_positions()
-        for _ in range(settings.retries):  # a lost frame is not a dead servo
+        for attempt in range(settings.retries):  # a lost frame is not a dead servo
             if not res.missing:
                 break
+            time.sleep(0.005 * 3**attempt)  # spread the retries over some 0.2 s
             res = bus.read_positions()
         if res.missing:
             raise CalibrationRefused(f"no reply from {bus.describe_missing(res.missing)} "

@@ -110,7 +110,8 @@ class RunSummary:
         what = "distance" if self.event == "sprint" else "angle"
         lines = [
             f"run of {self.gait!r} ({self.event}): {self.stop}",
-            f"  cycles {self.cycles}, gait time {self.gait_time:.2f} s, total {self.total_time:.2f} s",
+            f"  cycles {self.cycles}, gait time {self.gait_time:.2f} s, "
+            f"total {self.total_time:.2f} s",
             f"  estimated {what} {self.estimate:.3f} {unit} "
             f"({self.travel_per_cycle:.4f} {unit} per cycle)",
             f"  achieved rate {self.achieved_rate:.1f} Hz over {self.ticks} ticks, "
@@ -263,7 +264,7 @@ class Runtime:
     # ------------------------------------------------------------------- run
     def run(self) -> RunSummary:
         """Pre-flight, move to the start pose, run the gait, stop; always ends safe."""
-        s, summ = self.s, self.summary
+        summ = self.summary
         self._t0 = self.clock()
         try:
             q_now = self.preflight()
