@@ -19,6 +19,7 @@ feet down first.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -78,6 +79,7 @@ class RuntimeSettings:
     track_tol: float = 0.25  # rad: tracking error above this ...
     track_time: float = 0.1  # s: ... for this long is a fault
     overrun_streak: int = 20  # this many overruns in a row is a fault
+    reach_timeout: float = 1.0  # s a leg may wait for its servos to reach a waypoint
     damping_time: float = 0.3  # s of damping in the safe stop
     stop_timeout: float = 3.0  # s allowed to get four feet down in a controlled stop
 
@@ -159,7 +161,9 @@ class Runtime:
                                 gait.event == "rotation") for i in range(4)]
         self.summary.travel_per_cycle = ((travel[0] + travel[3]) / 2 + (travel[1] + travel[2]) / 2)
         self._missed = np.zeros(12, dtype=int)
-        self._track_bad_since: float | None = None
+        self._track_bad = 0
+        self._waiting = np.zeros(4, dtype=int)
+        self._fresh = np.ones((4, 3), dtype=bool)
         self._overrun_run = 0
         self._t0 = 0.0
         self._gait_t0: float | None = None
@@ -223,6 +227,7 @@ class Runtime:
         got = np.isfinite(res.position)
         self._missed = np.where(got, 0, self._missed + 1)
         self.summary.missed_replies += len(res.missing)
+        self._fresh = got.reshape(4, 3)
         fb = self.cal.to_model(np.where(got, res.position, np.nan).reshape(4, 3))
         self._fb = np.where(np.isfinite(fb), fb, self._fb)  # keep the last known value
         worst = int(np.argmax(self._missed))
@@ -230,32 +235,51 @@ class Runtime:
             raise SafetyFault(f"servo {self.bus.map.describe(worst)} missed "
                               f"{self._missed[worst]} replies in a row")
 
-    def _check_tracking(self, ref: np.ndarray, now: float) -> None:
-        err = float(np.max(np.abs(self._fb - ref)))
-        self.summary.max_tracking_error = max(self.summary.max_tracking_error, err)
-        if err > self.s.track_tol:
-            if self._track_bad_since is None:
-                self._track_bad_since = now
-            elif now - self._track_bad_since >= self.s.track_time:
-                leg, j = (int(v) for v in np.unravel_index(np.argmax(np.abs(self._fb - ref)),
-                                                           (4, 3)))
-                raise SafetyFault(f"tracking error of {LEGS[leg]} {JOINTS[j]} above "
-                                  f"{self.s.track_tol} rad for {self.s.track_time} s")
-        else:
-            self._track_bad_since = None
+    def _check_tracking(self, ref: np.ndarray) -> None:
+        """Tracking error above ``track_tol`` for ``track_time`` (counted in ticks, so a
+        stalled process does not look like a stalled joint) is a fault. Only joints that
+        replied this tick count: a missing reply is the missed-reply check's business."""
+        err = np.where(self._fresh, np.abs(self._fb - ref), 0.0)
+        worst = float(err.max())
+        self.summary.max_tracking_error = max(self.summary.max_tracking_error, worst)
+        self._track_bad = self._track_bad + 1 if worst > self.s.track_tol else 0
+        if self._track_bad >= max(1, round(self.s.track_time * self.s.rate)):
+            leg, j = (int(v) for v in np.unravel_index(np.argmax(err), (4, 3)))
+            raise SafetyFault(f"tracking error of {LEGS[leg]} {JOINTS[j]} above "
+                              f"{self.s.track_tol} rad for {self.s.track_time} s")
 
-    def _wait(self, deadline: float) -> None:
-        """Sleep to an absolute deadline; a missed one is an overrun (no catch-up burst)."""
+    def _check_reach(self, ref: np.ndarray, target: np.ndarray, at_target: np.ndarray) -> None:
+        """A leg whose reference sits on its waypoint but whose servos do not get there
+        within ``reach_timeout`` (in ticks) is a fault: a stuck or blocked joint."""
+        waiting = np.all(ref == target, axis=1) & ~at_target
+        self._waiting = np.where(waiting, self._waiting + 1, 0)
+        late = self._waiting >= max(1, round(self.s.reach_timeout * self.s.rate))
+        if late.any():
+            leg = int(np.argmax(late))
+            j = int(np.argmax(np.abs(self._fb[leg] - target[leg])))
+            raise SafetyFault(
+                f"tracking error: {LEGS[leg]} did not reach its waypoint within "
+                f"{self.s.reach_timeout:g} s ({JOINTS[j]} off by "
+                f"{abs(self._fb[leg, j] - target[leg, j]):.3f} rad)")
+
+    def _wait(self, deadline: float) -> float:
+        """Sleep to the absolute deadline ``deadline`` (the next tick's release); returns the
+        release the next tick counts from.
+
+        A tick that ends past its deadline is an overrun: counted, the next tick starts at
+        once, slots wholly missed are skipped (the grid stays: no catch-up burst), and an
+        unbroken streak of overruns is a fault."""
         now = self.clock()
-        if now > deadline + self.period:
+        if now > deadline:
             self.summary.overruns += 1
             self._overrun_run += 1
             if self._overrun_run >= self.s.overrun_streak:
                 raise SafetyFault(f"{self._overrun_run} overruns in a row at {self.s.rate:g} Hz")
-            return
+            return deadline + math.floor((now - deadline) / self.period) * self.period
         self._overrun_run = 0
         while (left := deadline - self.clock()) > 0:
             time.sleep(left if left > 0.002 else left / 2 if left > 0.0002 else 0)
+        return deadline
 
     def _check_signals(self) -> None:
         if self._abort is not None:
@@ -319,8 +343,7 @@ class Runtime:
                 hold -= 1
                 if hold <= 0:
                     return
-            deadline += self.period
-            self._wait(deadline)
+            deadline = self._wait(deadline + self.period)
 
     def _run_gait(self, engine: GaitEngine, ref: np.ndarray) -> None:
         s, summ = self.s, self.summary
@@ -372,7 +395,8 @@ class Runtime:
                 if ev.kind != "advance":
                     self.rec.event(t, ev.describe())
             self.rec.tick(tick, t, ref, self._fb, engine.grounded, engine.k)
-            self._check_tracking(ref, now)
+            self._check_tracking(ref)
+            self._check_reach(ref, target, at_target)
             summ.cycles = engine.cycles
             if stopping is not None:
                 down = engine.all_grounded() and bool(np.all(at_target))
@@ -382,8 +406,7 @@ class Runtime:
                     break
                 if now - stop_since > s.stop_timeout:
                     raise SafetyFault(f"four feet not down {s.stop_timeout:g} s after the stop")
-            deadline += self.period
-            self._wait(deadline)
+            deadline = self._wait(deadline + self.period)
 
     # ------------------------------------------------------------- stopping
     def _safe_stop(self, reason: str, in_motor_mode: bool) -> None:
