@@ -1,36 +1,117 @@
-"""``firmware-tools demo``: the whole chain on the virtual bus (what ``make demo`` runs).
+"""``firmware-tools demo`` (what ``make demo`` runs): the whole chain on the virtual bus.
 
-Until the servo bus and runtime land, it evaluates the shipped gaits.
+Evaluate the shipped gaits; on the emulated robot (a seeded hidden mounting),
+calibrate with the emulated operator; upload the shipped sprint and rotation;
+run each for a few cycles with a rerun log and a CAN trace; say where everything
+went and how to replay it.
 """
 
 from __future__ import annotations
 
 import argparse
+import time
+from pathlib import Path
 
+import numpy as np
+
+from firmware_tools.bus.servobus import CanTrace, ServoBus
+from firmware_tools.calibration import calibrate, format_table
+from firmware_tools.calibration_file import random_mounting
 from firmware_tools.cli import add_robot_option
 from firmware_tools.cli.evaluate import format_evaluation
 from firmware_tools.gait import load_gait
+from firmware_tools.jig import load_jig
+from firmware_tools.recording import RunRecorder
 from firmware_tools.robot import REPO_ROOT, load_robot
+from firmware_tools.runtime import Runtime, RuntimeSettings
 from firmware_tools.sim import simulate
+from firmware_tools.store import resolve, upload
 
 SHIPPED = ("trot-sprint", "trot-rotation", "sprint", "rotation")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = sub.add_parser("demo", help="run the demo chain (make demo)",
-                       description="Evaluate the shipped gaits under both fitnesses.")
+    p = sub.add_parser("demo", help="run the whole chain on the virtual bus (make demo)",
+                       description="Evaluate, calibrate, upload and run the shipped gaits on the "
+                       "emulated robot, with rerun logs and CAN traces.")
     add_robot_option(p)
+    p.add_argument("--out", default="out/demo", metavar="DIR",
+                   help="where the demo writes (default out/demo)")
+    p.add_argument("--emulator-seed", type=int, default=7, help="hidden mounting seed (7)")
+    p.add_argument("--cycles", type=int, default=5, help="gait cycles per run (5)")
     return p
 
 
+def _section(title: str) -> None:
+    print(f"\n== {title}")
+
+
 def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
     robot = load_robot(args.robot)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     print(f"robot {robot.name!r} ({robot.source}), sha256 {robot.sha256[:16]}…")
+
+    _section("1. evaluate the shipped gaits (simulator, grounded fitness)")
     for name in SHIPPED:
         path = REPO_ROOT / "gaits" / f"{name}.yaml"
-        if not path.exists():
-            continue
-        gait = load_gait(path, robot)
-        for fitness in ("grounded", "report"):
-            print(format_evaluation(simulate(gait, robot, fitness=fitness), gait.name))
-    return 0
+        if path.exists():
+            print(format_evaluation(simulate(load_gait(path, robot), robot), name))
+
+    truth = random_mounting(np.random.default_rng(args.emulator_seed), robot)
+    from hil.emulator import EmulatedRobot
+    from hil.operator import EmulatedOperator
+
+    with EmulatedRobot(robot.servo_map, robot.actuator, truth) as emu:
+        channels = emu.bus_channels()
+        _section(f"2. calibrate the emulated robot (hidden mounting, seed {args.emulator_seed})")
+        trace = CanTrace(out / "calibrate.log")
+        try:
+            with ServoBus.open(robot.servo_map, robot.actuator, interface="virtual",
+                               channels=channels, trace=trace) as bus:
+                operator = EmulatedOperator(emu, robot, np.random.default_rng(args.emulator_seed))
+                result = calibrate(bus, robot, load_jig(None, robot), operator, [0, 1, 2, 3])
+        finally:
+            trace.close()
+        cal_path = result.calibration.save(out / "calibration.yaml")
+        print(format_table(result.legs))
+        err = np.abs(result.calibration.offset - truth.offset).max()
+        same = bool(np.array_equal(result.calibration.sign, truth.sign))
+        print(f"wrote {cal_path}: signs {'all recovered' if same else 'WRONG'}, largest offset "
+              f"error {err * 1000:.2f} mrad against the hidden mounting")
+
+        _section("3. upload the shipped sprint and rotation")
+        store = out / "store"
+        for name in ("sprint", "rotation"):
+            entry = upload(REPO_ROOT / "gaits" / f"{name}.yaml", robot, result.calibration, store)
+            print(f"installed {entry.name!r} ({entry.event}, score {entry.score:+.4f}) "
+                  f"sha256 {entry.sha256[:12]} in {store}")
+
+        code = 0
+        for name in ("sprint", "rotation"):
+            _section(f"4. run {name!r} for {args.cycles} cycles at 200 Hz")
+            gait = resolve(name, store, robot)
+            rec = RunRecorder(out / f"{name}.rrd", robot, gait, 200.0)
+            trace = CanTrace(out / f"{name}.log")
+            try:
+                with ServoBus.open(robot.servo_map, robot.actuator, interface="virtual",
+                                   channels=channels, trace=trace) as bus:
+                    summary = Runtime(gait, robot, result.calibration, bus,
+                                      RuntimeSettings(cycles=args.cycles), rec).run()
+            finally:
+                rec.close()
+                trace.close()
+            print(summary.format())
+            print(f"rerun log {out / f'{name}.rrd'}, CAN trace {out / f'{name}.log'} "
+                  f"({trace.frames} frames)")
+            code = code or summary.exit_code
+
+    _section("where everything went")
+    for p in sorted(out.rglob("*")):
+        if p.is_file():
+            print(f"  {p}  ({p.stat().st_size:,} bytes)")
+    print("replay a run:   .venv/bin/firmware-tools replay out/demo/sprint.rrd   "
+          "(--web for the web viewer, --summary for text)")
+    print(f"demo done in {time.perf_counter() - t0:.1f} s")
+    return code
