@@ -164,6 +164,10 @@ class Runtime:
         self._track_bad = 0
         self._waiting = np.zeros(4, dtype=int)
         self._fresh = np.ones((4, 3), dtype=bool)
+        # Optional timing of every gait tick: (wall start, thread CPU of the tick, thread CPU
+        # inside the bus exchange, wall duration); benchmarks set it to a list.
+        self.tick_stats: list[tuple[float, float, float, float]] | None = None
+        self._bus_cpu = 0.0
         self._overrun_run = 0
         self._t0 = 0.0
         self._gait_t0: float | None = None
@@ -216,10 +220,13 @@ class Runtime:
         vel = (ref - prev) * self.s.rate
         raw = self.cal.to_raw(ref).reshape(12)
         raw_v = self.cal.velocity_to_raw(vel).reshape(12)
+        c0 = time.thread_time() if self.tick_stats is not None else 0.0
         try:
             res = self.bus.cycle(raw, raw_v, kp, kd, 0.0)
         except CodecRangeError as exc:
             raise SafetyFault(f"setpoint not encodable: {exc}") from None
+        if self.tick_stats is not None:
+            self._bus_cpu = time.thread_time() - c0
         self._feedback(res)
         return res
 
@@ -352,6 +359,7 @@ class Runtime:
         target = ref.copy()
         tol = s.reach_tol
         gait_t0 = self._gait_t0 = self.clock()
+        summ.overruns = self._overrun_run = 0  # overruns are counted over the gait
         deadline = gait_t0
         tick = 0
         stopping: str | None = None
@@ -360,6 +368,7 @@ class Runtime:
         while True:
             self._check_signals()
             now = self.clock()
+            cpu0 = time.thread_time() if self.tick_stats is not None else 0.0
             if stopping is None:
                 if self._stop_requested is not None:
                     stopping = self._stop_requested
@@ -398,6 +407,9 @@ class Runtime:
             self._check_tracking(ref)
             self._check_reach(ref, target, at_target)
             summ.cycles = engine.cycles
+            if self.tick_stats is not None:
+                self.tick_stats.append((now, time.thread_time() - cpu0, self._bus_cpu,
+                                        self.clock() - now))
             if stopping is not None:
                 down = engine.all_grounded() and bool(np.all(at_target))
                 settle = settle + 1 if down else 0

@@ -176,17 +176,26 @@ class EmulatedRobot:
                 bus.send(heapq.heappop(due)[2])
             if msg is None:
                 continue
-            joint = self._by_key.get((channel, msg.arbitration_id))
-            if joint is None or msg.is_extended_id:
-                continue  # not one of ours (or another servo's reply)
-            reply = self._handle(joint, bytes(msg.data), now)
-            if reply is None:
-                continue
-            s = self.servos[joint]
-            if s.fault == "late" and s.delay > 0:
-                seq += 1
-                heapq.heappush(due, (now + s.delay, seq, reply))
-            else:
+            # Take every frame already waiting, then answer them all: fewer hand-overs
+            # between this thread and the tool's (they share one interpreter).
+            batch = [msg]
+            while (more := bus.recv(0.0)) is not None:
+                batch.append(more)
+            replies = []
+            for m in batch:
+                joint = self._by_key.get((channel, m.arbitration_id))
+                if joint is None or m.is_extended_id:
+                    continue  # not one of ours (or another servo's reply)
+                reply = self._handle(joint, bytes(m.data), now)
+                if reply is None:
+                    continue
+                s = self.servos[joint]
+                if s.fault == "late" and s.delay > 0:
+                    seq += 1
+                    heapq.heappush(due, (now + s.delay, seq, reply))
+                else:
+                    replies.append(reply)
+            for reply in replies:
                 bus.send(reply)
 
     # ------------------------------------------------------------ one servo

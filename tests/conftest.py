@@ -15,6 +15,20 @@ from firmware_tools.robot import REPO_ROOT, load_robot  # noqa: E402
 GAITS = REPO_ROOT / "gaits"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def rerun_analytics_off():
+    """rerun's analytics off for the test session (and whatever viewer a test starts)."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("rerun")
+    exe = str(exe) if exe.exists() else shutil.which("rerun")
+    if exe:
+        subprocess.run([exe, "analytics", "disable"], capture_output=True, timeout=60)
+
+
 @pytest.fixture(scope="session")
 def robot():
     return load_robot(GAITS / "robot.yaml")

@@ -62,6 +62,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--name", help="name of the written gait (default: the --out file's stem)")
     p.add_argument("--history", metavar="FILE.csv", help="default: OUT with .history.csv")
     p.add_argument("--plot", metavar="FILE.png", help="default: OUT with .history.png")
+    p.add_argument("--log", metavar="FILE.rrd",
+                   help="also record the best 5 scores per generation for the rerun viewer")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return p
 
@@ -118,7 +120,15 @@ def run(args: argparse.Namespace) -> int:
         bar = tqdm(total=total, unit="gen", desc=f"{args.optimiser} {args.event}",
                    file=sys.stderr, dynamic_ncols=True)
 
+    rrd = None
+    if args.log:
+        from firmware_tools.recording import OptimiserRecorder
+
+        rrd = OptimiserRecorder(args.log, f"optimise {args.event} {args.optimiser}")
+
     def progress(rec: object) -> None:
+        if rrd is not None:
+            rrd.generation(rec)
         if bar is not None:
             rate = rec.evaluations / rec.elapsed if rec.elapsed > 0 else 0.0
             bar.set_postfix_str(f"best {rec.best_so_far:+.4f}  {rate:,.0f} eval/s", refresh=False)
@@ -131,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+        if rrd is not None:
+            rrd.close()
     best_gait = start.with_waypoints(result.best_waypoints)
     ev = simulate(best_gait, robot, event=args.event, fitness=args.fitness)
     provenance = {

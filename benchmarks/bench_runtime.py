@@ -1,0 +1,102 @@
+"""The runtime loop at 200, 500 and 1000 Hz with the emulated robot in-process.
+
+Per rate: achieved rate, overrun fraction, p50 / p99 period error, and the
+runtime's own CPU time per tick (thread CPU of a tick minus what the bus
+exchange itself costs). A 500 Hz loop needs two 1 Mbit/s channels and 1000 Hz
+four (bench_bus), so each rate runs on a robot description with that many.
+The machine's own timing noise is measured in the same run as a baseline: a
+loop at the same rate doing nothing but sleeping to absolute deadlines.
+
+Usage: python benchmarks/bench_runtime.py [--seconds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import time
+
+import numpy as np
+import yaml
+from _common import machine
+
+from firmware_tools.bus.servobus import ServoBus
+from firmware_tools.calibration_file import random_mounting
+from firmware_tools.gait import load_gait
+from firmware_tools.robot import DEFAULT_ROBOT_PATH, REPO_ROOT, robot_from_dict
+from firmware_tools.runtime import Runtime, RuntimeSettings
+from hil.emulator import EmulatedRobot
+
+CHANNELS = {200: 1, 500: 2, 1000: 4}
+
+
+def robot_with(n_channels: int):
+    data = copy.deepcopy(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()))
+    data["servos"]["channels"] = {f"can{i}": {"bitrate": 1000000} for i in range(n_channels)}
+    for li, leg in enumerate(("FL", "FR", "RL", "RR")):
+        data["servos"]["joints"][leg] = [[f"can{(3 * li + j) * n_channels // 12}", 3 * li + j + 1]
+                                         for j in range(3)]
+    return robot_from_dict(data, DEFAULT_ROBOT_PATH)
+
+
+def baseline(rate: float, seconds: float) -> tuple[float, list[float]]:
+    period = 1.0 / rate
+    t = time.perf_counter()
+    starts, overruns, n = [], 0, int(seconds * rate)
+    deadline = t
+    for _ in range(n):
+        starts.append(time.perf_counter())
+        deadline += period
+        now = time.perf_counter()
+        if now > deadline:
+            overruns += 1
+            deadline += np.floor((now - deadline) / period) * period
+            continue
+        while (left := deadline - time.perf_counter()) > 0:
+            time.sleep(left if left > 0.002 else left / 2 if left > 0.0002 else 0)
+    return overruns / n, list(np.diff(starts) - period)
+
+
+def run_rate(rate: int, seconds: float):
+    robot = robot_with(CHANNELS[rate])
+    gait = load_gait(REPO_ROOT / "gaits" / "sprint.yaml", robot)
+    mounting = random_mounting(np.random.default_rng(3), robot)
+    with EmulatedRobot(robot.servo_map, robot.actuator, mounting) as emu:
+        with ServoBus.open(robot.servo_map, robot.actuator, interface="virtual",
+                           channels=emu.bus_channels()) as bus:
+            rt = Runtime(gait, robot, mounting, bus,
+                         RuntimeSettings(rate=rate, duration=seconds, overrun_streak=10**9,
+                                         missed_ticks=10**6, track_tol=10.0,
+                                         reach_timeout=10**6))
+            rt.tick_stats = []
+            summary = rt.run()
+    stats = np.array(rt.tick_stats)
+    period_err = np.diff(stats[:, 0]) - 1.0 / rate
+    own = stats[:, 1] - stats[:, 2]
+    return summary, period_err, own, stats
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=20.0)
+    args = ap.parse_args()
+    print(f"machine: {machine()}")
+    print(f"{'rate':>6s} {'ch':>3s} {'achieved':>9s} {'overruns':>9s} {'baseline':>9s} "
+          f"{'p50 err':>8s} {'p99 err':>8s} {'own CPU/tick':>12s} {'p99 own':>8s} "
+          f"{'bus CPU/tick':>12s}  stop")
+    for rate in (200, 500, 1000):
+        base_over, _ = baseline(rate, min(args.seconds, 10.0))
+        summary, err, own, stats = run_rate(rate, args.seconds)
+        over = summary.overruns / max(1, summary.ticks)
+        print(f"{rate:6d} {CHANNELS[rate]:3d} {summary.achieved_rate:8.1f}Hz {over:9.3%} "
+              f"{base_over:9.3%} {np.percentile(np.abs(err), 50) * 1e6:6.0f}us "
+              f"{np.percentile(np.abs(err), 99) * 1e6:6.0f}us {np.median(own) * 1e6:10.0f}us "
+              f"{np.percentile(own, 99) * 1e6:6.0f}us {np.median(stats[:, 2]) * 1e6:10.0f}us  "
+              f"{summary.stop}")
+    print("overruns: ticks that ended past their deadline; baseline: the same loop doing "
+          "nothing (this machine's own stalls). own CPU: the runtime's work per tick, "
+          "bus exchange excluded (target < 150 us).")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""``firmware-tools simulate GAIT.yaml --log FILE.rrd``: look at a gait before the robot does."""
+
+from __future__ import annotations
+
+import argparse
+
+from firmware_tools.cli import add_robot_option
+from firmware_tools.cli.evaluate import format_evaluation
+from firmware_tools.fitness import FITNESSES
+from firmware_tools.gait import EVENTS, load_gait
+from firmware_tools.recording import RunRecorder
+from firmware_tools.robot import load_robot
+from firmware_tools.sim import StepRecord, simulate
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "simulate", help="replay the simulator's time steps of a gait into a rerun log",
+        description="Simulate one cycle (SPEC §5) and record every step for the rerun viewer: "
+        "joint setpoints, the legs in 3D, feet, CG, support, stability distance, events.")
+    p.add_argument("gait", metavar="GAIT.yaml")
+    add_robot_option(p)
+    p.add_argument("--event", choices=EVENTS)
+    p.add_argument("--fitness", choices=FITNESSES, default="grounded")
+    p.add_argument("--log", metavar="FILE.rrd", required=True, help="the rerun recording")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    gait = load_gait(args.gait, robot)
+    rec = RunRecorder(args.log, robot, gait, 1.0 / robot.dt, with_feedback=False)
+
+    def on_step(s: StepRecord) -> None:
+        rec.tick(s.n, s.t, s.q, None, s.grounded, s.k)
+        for e in s.events:
+            if e.kind != "advance":
+                rec.event(s.t, e.describe())
+
+    try:
+        ev = simulate(gait, robot, event=args.event, fitness=args.fitness, on_step=on_step)
+        rec.event(ev.cycle_time, "valid cycle" if ev.valid else f"INVALID: {ev.reason}",
+                  "info" if ev.valid else "error")
+    finally:
+        rec.close()
+    print(format_evaluation(ev, gait.name))
+    print(f"rerun log: {args.log} ({rec.ticks} steps)  (firmware-tools replay {args.log})")
+    return 0
