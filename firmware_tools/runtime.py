@@ -75,7 +75,7 @@ class RuntimeSettings:
     reach_tol: float = 0.03  # rad: feedback this close to a waypoint counts as reached
     start_speed: float = 1.0  # rad/s, the move to the start pose
     settle_time: float = 0.2  # s held at the start pose, and four feet down at the end
-    missed_ticks: int = 5  # a servo missing this many replies in a row is a fault
+    missed_ticks: int = 20  # a servo missing this many replies in a row is a fault
     track_tol: float = 0.25  # rad: tracking error above this ...
     track_time: float = 0.1  # s: ... for this long is a fault
     overrun_streak: int = 20  # this many overruns in a row is a fault

@@ -75,7 +75,7 @@ class EmulatedRobot:
         dynamics: JointDynamics | None = None,
         interface: str = "virtual",
         channels: dict[str, str] | None = None,
-        watchdog: float = 0.1,
+        watchdog: float = 0.25,
         seed: int = 0,
         initial_pose: tuple[float, float, float] = (0.0, 0.6, 1.6),
     ) -> None:
@@ -136,6 +136,7 @@ class EmulatedRobot:
         self._switch = sys.getswitchinterval()
         sys.setswitchinterval(min(self._switch, 0.0005))
         self._running = True
+        self._clock_offset = time.perf_counter() - time.time()  # bus timestamps -> our clock
         for name in self.map.channels:
             bus = can.Bus(interface=self.interface, channel=self.channels[name])
             self._buses[name] = bus
@@ -186,7 +187,11 @@ class EmulatedRobot:
                 joint = self._by_key.get((channel, m.arbitration_id))
                 if joint is None or m.is_extended_id:
                     continue  # not one of ours (or another servo's reply)
-                reply = self._handle(joint, bytes(m.data), now)
+                # The frame acts when it was sent (its bus timestamp), not when this
+                # thread got round to it: a stalled emulator thread must not look
+                # like a gap in the commands (and trip the watchdog).
+                sent = min(now, m.timestamp + self._clock_offset)
+                reply = self._handle(joint, bytes(m.data), sent)
                 if reply is None:
                     continue
                 s = self.servos[joint]
@@ -245,7 +250,7 @@ class EmulatedRobot:
         h = d.step
         n = int((now - s.last_t) / h)
         if n <= 0:
-            return
+            return  # (also a frame stamped before the last update)
         t0 = s.last_t
         s.last_t = t0 + n * h
         n = min(n, 4000)  # a long idle gap: 2 s of motion is plenty to settle

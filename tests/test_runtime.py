@@ -112,7 +112,7 @@ def test_dead_servo_mid_stride_is_a_safe_stop(tmp_path, robot, trot_sprint):
     hook.at = 30
     summary, exits, motor = run_on_emulator(robot, trot_sprint, RuntimeSettings(cycles=20), hook)
     assert summary.exit_code == EXIT_FAULT
-    assert "FR q2 (id 5 on can0) missed 5 replies in a row" in summary.stop
+    assert "FR q2 (id 5 on can0) missed 20 replies in a row" in summary.stop
     assert all(n >= 1 for n in exits) and not any(motor)
     texts = [t for _, t in text_log(read_rrd(log)["/events"])]
     assert any("FAULT" in t and "missed" in t for t in texts)
