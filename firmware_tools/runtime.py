@@ -140,7 +140,8 @@ class Runtime:
     def __init__(self, gait: GaitTable, robot: RobotDescription, calibration: Calibration,
                  bus: ServoBus, settings: RuntimeSettings | None = None,
                  recorder: Recorder | None = None,
-                 clock: Callable[[], float] = time.perf_counter) -> None:
+                 clock: Callable[[], float] = time.perf_counter,
+                 realtime: bool = True) -> None:
         self.gait = gait
         self.robot = robot
         self.cal = calibration
@@ -148,6 +149,7 @@ class Runtime:
         self.s = settings or RuntimeSettings()
         self.rec = recorder or NullRecorder()
         self.clock = clock
+        self.realtime = realtime  # False: the bus is a simulation that keeps the time itself
         self.period = 1.0 / self.s.rate
         self.step = robot.v_m * self.period
         self.q_min, self.q_max = robot.q_min_array, robot.q_max_array
@@ -276,6 +278,8 @@ class Runtime:
         A tick that ends past its deadline is an overrun: counted, the next tick starts at
         once, slots wholly missed are skipped (the grid stays: no catch-up burst), and an
         unbroken streak of overruns is a fault."""
+        if not self.realtime:
+            return deadline
         now = self.clock()
         if now > deadline:
             self.summary.overruns += 1
@@ -439,7 +443,7 @@ class Runtime:
                     except Exception:  # noqa: BLE001 - keep damping whatever the bus says
                         pass
                     deadline += self.period
-                    while (left := deadline - self.clock()) > 0:
+                    while self.realtime and (left := deadline - self.clock()) > 0:
                         time.sleep(min(left, 0.002))
         finally:
             self._exit_motor_mode()

@@ -12,6 +12,7 @@ from firmware_tools.batch import evaluate_population
 from firmware_tools.gait import load_gait
 from firmware_tools.optimise import make_optimiser, optimise
 from firmware_tools.optimise.base import SearchSpace
+from firmware_tools.robot import REPO_ROOT
 from tests.test_cli import cli
 
 
@@ -42,6 +43,10 @@ def test_written_gait_records_provenance_and_history(tmp_path, robot):
               "--optimiser", "ga", "--population", "10", "--seed", "1")
     assert res.returncode == 0, res.stderr
     gait = load_gait(out, robot)  # valid for this robot
+    start = load_gait(REPO_ROOT / "gaits" / "trot-rotation.yaml", robot)
+    assert gait.rp == start.rp  # the optimiser never touches rp
+    assert np.all(gait.waypoints >= robot.q_min_array)
+    assert np.all(gait.waypoints <= robot.q_max_array)
     assert gait.event == "rotation" and gait.name == "g"
     prov = gait.provenance
     assert prov["optimiser"] == "ga" and prov["seed"] == 1

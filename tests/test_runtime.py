@@ -63,7 +63,16 @@ class Hook:
             self.inner.close()
 
 
-def run_on_emulator(robot, gait, settings, recorder=None, dynamics=None, before=None, seed=5):
+def run_on_emulator(robot, gait, settings, recorder=None, dynamics=None, before=None, seed=5,
+                    log=None):
+    """Run ``gait`` on an emulated robot; with ``log``, also record it and check the file
+    reads back, ending with the run's end."""
+    if log is not None:
+        rec = RunRecorder(log, robot, gait, settings.rate)
+        if recorder is None:
+            recorder = Hook(rec)
+        else:
+            recorder.inner = rec
     mounting = random_mounting(np.random.default_rng(seed), robot)
     with EmulatedRobot(robot.servo_map, robot.actuator, mounting, dynamics) as emu:
         if before is not None:
@@ -78,6 +87,11 @@ def run_on_emulator(robot, gait, settings, recorder=None, dynamics=None, before=
         motor = emu.in_motor_mode()
     if recorder is not None:
         recorder.close()
+    if log is not None:
+        texts = [t for _, t in text_log(read_rrd(log)["/events"])]
+        assert texts[-1].startswith("run ended: ") and summary.stop in texts[-1]
+        assert "motor mode off on all 12 servos" in texts or summary.exit_code == EXIT_PREFLIGHT \
+            or any("no acknowledgement" in t for t in texts)
     return summary, exits, motor
 
 
@@ -119,39 +133,54 @@ def test_dead_servo_mid_stride_is_a_safe_stop(tmp_path, robot, trot_sprint):
     assert texts[-1].startswith("run ended: safe stop")
 
 
-def test_tracking_error_is_a_safe_stop(robot, trot_sprint):
+def test_tracking_error_is_a_safe_stop(tmp_path, robot, trot_sprint):
     hook = Hook(at=20)
     hook.bind = lambda emu, rt: setattr(hook, "action", lambda tick: emu.inject(0, "stuck"))
-    summary, exits, motor = run_on_emulator(robot, trot_sprint, RuntimeSettings(cycles=20), hook)
+    summary, exits, motor = run_on_emulator(robot, trot_sprint, RuntimeSettings(cycles=20), hook,
+                                            log=tmp_path / "r.rrd")
     assert summary.exit_code == EXIT_FAULT and "tracking error: FL did not reach" in summary.stop
     assert all(n >= 1 for n in exits) and not any(motor)
 
 
-def test_overrun_streak_is_a_safe_stop(robot, trot_sprint):
+def test_tracking_error_above_its_bound_for_its_time_is_a_safe_stop(tmp_path, trot_sprint):
+    robot = stiff_robot()  # tracks within a few mrad, so a small bound can be tested
+    hook = Hook(at=20)
+    hook.bind = lambda emu, rt: setattr(hook, "action", lambda tick: emu.inject(2, "stuck"))
+    settings = RuntimeSettings(cycles=20, track_tol=0.04, track_time=0.05, reach_timeout=100.0)
+    summary, exits, motor = run_on_emulator(robot, trot_sprint, settings, hook, dynamics=CRISP,
+                                            log=tmp_path / "r.rrd")
+    assert summary.exit_code == EXIT_FAULT
+    assert "tracking error of FL q3 above 0.04 rad for 0.05 s" in summary.stop
+    assert all(n >= 1 for n in exits) and not any(motor)
+
+
+def test_overrun_streak_is_a_safe_stop(tmp_path, robot, trot_sprint):
     hook = Hook(at=10, action=lambda tick: time.sleep(0.012))
     summary, exits, motor = run_on_emulator(
-        robot, trot_sprint, RuntimeSettings(cycles=20, overrun_streak=5), hook)
+        robot, trot_sprint, RuntimeSettings(cycles=20, overrun_streak=5), hook,
+        log=tmp_path / "r.rrd")
     assert summary.exit_code == EXIT_FAULT and "5 overruns in a row" in summary.stop
     assert all(n >= 1 for n in exits) and not any(motor)
 
 
-def test_setpoint_beyond_joint_limits_is_a_safe_stop(robot, trot_sprint, monkeypatch):
+def test_setpoint_beyond_joint_limits_is_a_safe_stop(tmp_path, robot, trot_sprint, monkeypatch):
     w = trot_sprint.waypoints.copy()
     w[1, 5, 1] = robot.q_max[1] + 0.3  # a swing waypoint past q2's limit
     bad = trot_sprint.with_waypoints(w)
     monkeypatch.setattr(runtime_mod, "clamp_target", lambda t, lo, hi: t)  # defence in depth
-    summary, exits, motor = run_on_emulator(robot, bad, RuntimeSettings(cycles=5))
+    summary, exits, motor = run_on_emulator(robot, bad, RuntimeSettings(cycles=5),
+                                            log=tmp_path / "r.rrd")
     assert summary.exit_code == EXIT_FAULT
     assert "setpoint FR q2" in summary.stop and "would leave its joint limits" in summary.stop
     assert all(n >= 1 for n in exits) and not any(motor)
 
 
-def test_exception_in_the_loop_is_a_safe_stop(robot, trot_sprint):
+def test_exception_in_the_loop_is_a_safe_stop(tmp_path, robot, trot_sprint):
     def boom(tick):
         raise RuntimeError("disk on fire")
 
     summary, exits, motor = run_on_emulator(robot, trot_sprint, RuntimeSettings(cycles=5),
-                                            Hook(at=15, action=boom))
+                                            Hook(at=15, action=boom), log=tmp_path / "r.rrd")
     assert summary.exit_code == EXIT_FAULT and "RuntimeError: disk on fire" in summary.stop
     assert all(n >= 1 for n in exits) and not any(motor)
 

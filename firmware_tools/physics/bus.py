@@ -1,0 +1,89 @@
+"""A ServoBus that is a MuJoCo simulation: each cycle applies the 12 commands (the MIT
+law as MuJoCo actuators, gains as commanded) and steps the physics one control period.
+
+The reply to a command is the joint state when it arrives (as a servo answers at
+once), then the physics runs the period under it. Raw servo angles are model
+angles here (the simulated robot is mounted as the model says).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import numpy as np
+
+from firmware_tools.bus.servobus import BusCounters, ChannelLoad, CycleResult, bus_load
+from firmware_tools.physics.model import PhysicsModel
+
+
+class PhysicsBus:
+    def __init__(self, pm: PhysicsModel, data: object, rate: float,
+                 after_step: Callable[[], None] | None = None) -> None:
+        self.pm = pm
+        self.mj = pm.mujoco
+        self.d = data
+        self.robot = pm.robot
+        self.map = pm.robot.servo_map
+        self.actuator = pm.robot.actuator
+        self.counters = BusCounters()
+        self.timeout = 0.0
+        self.steps_per_cycle = max(1, round(1.0 / (rate * pm.model.opt.timestep)))
+        self.motor_mode = np.zeros(12, dtype=bool)
+        self.after_step = after_step
+        self.ticks = 0
+
+    def _state(self) -> CycleResult:
+        q = self.d.qpos[self.pm.qpos_adr].copy()
+        v = self.d.qvel[self.pm.dof_adr].copy()
+        tau = self.d.actuator_force[self.pm.act_p] + self.d.actuator_force[self.pm.act_v]
+        return CycleResult(q, v, tau, [], 0.0)
+
+    def _gains(self, kp: np.ndarray, kd: np.ndarray) -> None:
+        m = self.pm.model
+        kp = np.where(self.motor_mode, kp, 0.0)
+        kd = np.where(self.motor_mode, kd, 0.0)
+        m.actuator_gainprm[self.pm.act_p, 0] = kp
+        m.actuator_biasprm[self.pm.act_p, 1] = -kp
+        m.actuator_gainprm[self.pm.act_v, 0] = kd
+        m.actuator_biasprm[self.pm.act_v, 2] = -kd
+
+    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+              torque: Iterable[float] | float = 0.0) -> CycleResult:
+        cols = [np.broadcast_to(np.asarray(v, dtype=float), (12,)) for v in
+                (position, velocity, kp, kd)]
+        res = self._state()
+        self._gains(cols[2], cols[3])
+        self.d.ctrl[self.pm.act_p] = cols[0]
+        self.d.ctrl[self.pm.act_v] = cols[1]
+        for _ in range(self.steps_per_cycle):
+            self.mj.mj_step(self.pm.model, self.d)
+        self.ticks += 1
+        if self.after_step is not None:
+            self.after_step()
+        self.counters.sent += 12
+        self.counters.received += 12
+        return res
+
+    def read_positions(self) -> CycleResult:
+        return self.cycle(self.d.qpos[self.pm.qpos_adr], 0.0, 0.0, 0.0)
+
+    def _mode(self, joints: Iterable[int], on: bool) -> CycleResult:
+        self.motor_mode[list(joints)] = on
+        return CycleResult(*(self._state().position, self._state().velocity,
+                             self._state().torque), [], 0.0)
+
+    def enter_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult:
+        return self._mode(joints, True)
+
+    def exit_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult:
+        return self._mode(joints, False)
+
+    def describe_missing(self, missing: Iterable[int]) -> str:
+        return ", ".join(self.map.describe(j) for j in missing)
+
+    def load(self) -> list[ChannelLoad]:
+        return bus_load(self.map)
+
+    def close(self) -> None:
+        pass

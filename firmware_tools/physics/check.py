@@ -1,0 +1,169 @@
+"""The physics check: play a gait on the MuJoCo model with the runtime's own setpoints.
+
+The runtime (gait engine, motor-model references, reached on joint feedback) drives
+a :class:`~firmware_tools.physics.bus.PhysicsBus` on simulated time, so the
+physics sees exactly the setpoint stream the robot would. Reported: distance along
+the heading and lateral drift (sprint), yaw change (rotation), speed or yaw rate
+against the kinematic model's, body roll / pitch extremes, foot slip in stance,
+and whether the robot fell (body below half its start height, or tipped past 45°).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from firmware_tools import kinematics
+from firmware_tools.calibration_file import Calibration
+from firmware_tools.engine import GaitEngine
+from firmware_tools.gait import GaitTable
+from firmware_tools.physics.bus import PhysicsBus
+from firmware_tools.physics.model import PhysicsModel
+from firmware_tools.robot import RobotDescription
+from firmware_tools.runtime import Runtime, RuntimeSettings
+from firmware_tools.sim import simulate
+
+FALL_HEIGHT = 0.5  # fraction of the start height
+FALL_TILT = math.radians(45)
+
+
+@dataclass
+class PhysicsResult:
+    gait: str
+    event: str
+    cycles: int
+    time: float  # s of gait
+    distance: float  # m along the start heading
+    drift: float  # m sideways
+    yaw: float  # rad, counter-clockwise
+    speed: float  # m/s (sprint) or rad/s (rotation), measured
+    model_speed: float  # what the kinematic model predicts
+    ratio: float  # speed / model_speed
+    max_roll: float  # rad
+    max_pitch: float
+    max_slip: float  # m: largest horizontal travel of a foot during one stance
+    fell: bool
+    reason: str | None
+
+    def to_dict(self) -> dict:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in asdict(self).items()}
+
+    def format(self) -> str:
+        unit = "m/s" if self.event == "sprint" else "rad/s"
+        return (f"{self.gait}: {'FELL' if self.fell else 'standing'} after {self.cycles} cycles "
+                f"({self.time:.2f} s); distance {self.distance:+.3f} m, drift "
+                f"{self.drift:+.3f} m, yaw {math.degrees(self.yaw):+.1f}°; speed "
+                f"{self.speed:+.4f} {unit} vs model {self.model_speed:+.4f} ({self.ratio:.0%}); "
+                f"roll ≤ {math.degrees(self.max_roll):.1f}°, pitch ≤ "
+                f"{math.degrees(self.max_pitch):.1f}°, stance slip ≤ {self.max_slip * 1000:.1f} mm"
+                + (f" [{self.reason}]" if self.reason else ""))
+
+
+def _rpy(quat: np.ndarray) -> tuple[float, float, float]:
+    w, x, y, z = quat
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+class _Observer:
+    """A runtime recorder that watches the simulated body and feet (and forwards)."""
+
+    def __init__(self, pm: PhysicsModel, data: object, z0: float, inner: object = None) -> None:
+        self.pm, self.d, self.z0, self.inner = pm, data, z0, inner
+        self.runtime: Runtime | None = None
+        self.start: tuple[float, float, float] | None = None
+        self.last = (0.0, 0.0, 0.0)
+        self.yaw_unwrapped = 0.0
+        self.max_roll = self.max_pitch = self.max_slip = 0.0
+        self.stance_start = np.full((4, 2), np.nan)
+        self.fell = False
+        self.reason: str | None = None
+
+    def tick(self, tick: int, t: float, setpoint: np.ndarray, feedback: np.ndarray,
+             grounded: np.ndarray, targets: np.ndarray) -> None:
+        d = self.d
+        pos = d.xpos[self.pm.torso]
+        roll, pitch, yaw = _rpy(d.xquat[self.pm.torso])
+        if self.start is None:
+            self.start = (float(pos[0]), float(pos[1]), yaw)
+            self._prev_yaw = yaw
+        dy = (yaw - self._prev_yaw + math.pi) % (2 * math.pi) - math.pi
+        self.yaw_unwrapped += dy
+        self._prev_yaw = yaw
+        self.last = (float(pos[0]), float(pos[1]), self.yaw_unwrapped)
+        self.max_roll = max(self.max_roll, abs(roll))
+        self.max_pitch = max(self.max_pitch, abs(pitch))
+        feet = d.site_xpos[self.pm.foot_sites][:, :2]
+        for leg in range(4):
+            if grounded[leg]:
+                if np.isnan(self.stance_start[leg, 0]):
+                    self.stance_start[leg] = feet[leg]
+                slip = float(np.hypot(*(feet[leg] - self.stance_start[leg])))
+                self.max_slip = max(self.max_slip, slip)
+            else:
+                self.stance_start[leg] = np.nan
+        if not self.fell and (pos[2] < FALL_HEIGHT * self.z0 or abs(roll) > FALL_TILT
+                              or abs(pitch) > FALL_TILT):
+            self.fell = True
+            self.reason = (f"body at {pos[2] * 1000:.0f} mm, roll {math.degrees(roll):.0f}°, "
+                           f"pitch {math.degrees(pitch):.0f}°")
+            if self.runtime is not None:
+                self.runtime.request_stop("fell")
+                self.runtime.abort("fell")
+        if self.inner is not None:
+            self.inner.tick(tick, t, setpoint, feedback, grounded, targets)
+
+    def event(self, t: float, text: str, level: str = "info") -> None:
+        if self.inner is not None:
+            self.inner.event(t, text, level)
+
+    def close(self) -> None:
+        if self.inner is not None:
+            self.inner.close()
+
+
+def start_state(pm: PhysicsModel, gait: GaitTable) -> tuple[object, float]:
+    """MjData at the gait's start pose, four feet just touching the floor."""
+    robot = pm.robot
+    d = pm.data()
+    start = gait.waypoints[np.arange(4), GaitEngine(gait.rp).start_indices()]
+    feet = kinematics.feet(start, robot)
+    z0 = -float(feet[:, 2].min()) + robot.r_e + 0.0005
+    d.qpos[:3] = (0.0, 0.0, z0)
+    d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+    d.qpos[pm.qpos_adr] = start.reshape(12)
+    pm.mujoco.mj_forward(pm.model, d)
+    return d, z0
+
+
+def physics_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
+                  rate: float = 200.0, recorder: object = None) -> PhysicsResult:
+    """Run ``cycles`` gait cycles on the physics; deterministic for a given gait."""
+    pm = PhysicsModel(robot)
+    d, z0 = start_state(pm, gait)
+    bus = PhysicsBus(pm, d, rate)
+    obs = _Observer(pm, d, z0, recorder)
+    settings = RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
+                               missed_ticks=10**6, overrun_streak=10**9)
+    rt = Runtime(gait, robot, Calibration.identity(robot), bus, settings, obs,
+                 clock=lambda: float(d.time), realtime=False)
+    obs.runtime = rt
+    summary = rt.run()
+    model = simulate(gait, robot)
+    x0, y0, _ = obs.start or (0.0, 0.0, 0.0)
+    x1, y1, yaw = obs.last
+    t = max(summary.gait_time, 1e-9)
+    speed = (x1 - x0) / t if gait.event == "sprint" else yaw / t
+    model_speed = model.speed if model.valid else math.nan
+    reason = obs.reason
+    if reason is None and summary.exit_code != 0:
+        reason = summary.stop
+    return PhysicsResult(
+        gait.name, gait.event, summary.cycles, summary.gait_time, x1 - x0, y1 - y0, yaw, speed,
+        model_speed, speed / model_speed if model_speed else math.nan, obs.max_roll,
+        obs.max_pitch, obs.max_slip, obs.fell, reason)
