@@ -295,9 +295,11 @@ def exit_frames(trace):
 def test_signals(calibrated, signals, code, words):
     d, cal = calibrated
     p = start_run(d, cal)
-    for sig in signals:
+    for i, sig in enumerate(signals):
         p.send_signal(sig)
-        time.sleep(0.05)
+        if sig == signal.SIGINT and i + 1 < len(signals):
+            # wait until the first Ctrl-C was handled: signals sent together can merge
+            assert "stopping at the next point" in p.stderr.readline()
     out, err = p.communicate(timeout=30)
     assert p.returncode == code, out + err
     assert words in out

@@ -16,6 +16,14 @@ from firmware_tools.robot import DEFAULT_ROBOT_PATH, robot_from_dict
 from hil.emulator import EmulatedRobot
 
 
+def wait_for(condition, timeout=2.0):
+    """The emulated servos answer from threads a stalled VM may hold back a little."""
+    deadline = time.time() + timeout
+    while not condition():
+        assert time.time() < deadline, "condition not met in time"
+        time.sleep(0.005)
+
+
 def settled(bus, n=5):
     """The cycle with the fewest missing replies out of ``n``: a virtual machine can stall
     a whole process for tens of ms, which looks like every servo missing one reply."""
@@ -48,7 +56,7 @@ def test_a_cycle_gets_all_twelve_replies(rig):
 def test_motor_mode_moves_the_joints_and_exit_releases_them(rig):
     emu, bus, mounting = rig
     bus.enter_motor_mode()
-    assert all(emu.in_motor_mode())
+    wait_for(lambda: all(emu.in_motor_mode()))
     target = mounting.to_raw(np.full((4, 3), 0.2)).reshape(12)
     for _ in range(150):
         res = bus.cycle(target, 0.0, 20.0, 0.5, 0.0)
@@ -56,7 +64,7 @@ def test_motor_mode_moves_the_joints_and_exit_releases_them(rig):
     np.testing.assert_allclose(emu.model_angles(), 0.2, atol=5e-3)
     assert res.complete
     bus.exit_motor_mode()
-    assert not any(emu.in_motor_mode())
+    wait_for(lambda: not any(emu.in_motor_mode()))
 
 
 def test_dead_servo_is_reported_by_id_within_the_timeout(rig):
