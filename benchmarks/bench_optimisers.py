@@ -139,6 +139,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--png", default=str(REPO_ROOT / "docs" / "optimisers.png"))
+    ap.add_argument("--physics-budget", type=int, default=120,
+                    help="evaluations of the physics-fitness column (0: skip it)")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     table, curves = run_all(args.seeds)
@@ -161,6 +163,24 @@ def main() -> None:
         gs = "invalid" if gscore is None else f"{gscore:.4f}"
         print(f"{event:9s} {fit:9s} {best:10.4f} {slip * 1000:8.2f}mm {level * 1000:8.2f}mm "
               f"{gs:>10s}")
+
+    if args.physics_budget:
+        print(f"\nphysics fitness (MuJoCo, 3 cycles per candidate, 2 processes), "
+              f"{args.physics_budget} evaluations, seed 0: best measured speed")
+        robot = load_robot()
+        for event in ("sprint", "rotation"):
+            start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
+            space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+            cells = []
+            for name in ("ga", "cmaes"):
+                pop = 20 if name == "ga" else None
+                opt = make_optimiser(name, space, pop, DEFAULT_SIGMA0[name], 0,
+                                     0.3 * args.physics_budget / 15, GA_ELITE)
+                t0 = time.perf_counter()
+                res = optimise(opt, start.rp, robot, event, "physics",
+                               budget=args.physics_budget, template=start)
+                cells.append(f"{name} {res.best_score:.4f} ({time.perf_counter() - t0:.0f} s)")
+            print(f"  {event:9s} " + "   ".join(cells))
 
     print("\nwall time of a whole `firmware-tools optimise` run, start-up included")
     for label, opts in [

@@ -76,6 +76,58 @@ def run_rate(rate: int, seconds: float):
     return summary, period_err, own, stats
 
 
+class EchoBus:
+    """A bus whose servos are exactly where they were told to be, answering at once: the
+    runtime's own cost per tick with nothing else in the process."""
+
+    def __init__(self, robot):
+        from firmware_tools.bus.servobus import BusCounters
+
+        self.map, self.actuator, self.counters = robot.servo_map, robot.actuator, BusCounters()
+        self.timeout = 0.0
+        self.q = np.zeros(12)
+
+    def cycle(self, position, velocity=0.0, kp=0.0, kd=0.0, torque=0.0):
+        from firmware_tools.bus.servobus import CycleResult
+
+        prev = self.q
+        self.q = np.array(position, dtype=float)
+        return CycleResult(prev, np.zeros(12), np.zeros(12), [], 0.0)
+
+    def read_positions(self):
+        return self.cycle(self.q)
+
+    def enter_motor_mode(self, joints=range(12)):
+        return self.cycle(self.q)
+
+    exit_motor_mode = enter_motor_mode
+
+    def describe_missing(self, missing):
+        return ""
+
+
+def echo_tick_cost(robot, gait, ticks: int = 4000) -> np.ndarray:
+    from firmware_tools.calibration_file import Calibration
+
+    bus = EchoBus(robot)
+    bus.q = Calibration.identity().to_raw(gait.waypoints[:, 0]).reshape(12)
+    clock = {"t": 0.0}
+    rt = Runtime(gait, robot, Calibration.identity(robot), bus,
+                 RuntimeSettings(rate=200, duration=ticks / 200), clock=lambda: clock["t"],
+                 realtime=False)
+    orig = bus.cycle
+
+    def timed(*a, **k):
+        clock["t"] += 0.005
+        return orig(*a, **k)
+
+    bus.cycle = timed
+    rt.tick_stats = []
+    rt.run()
+    stats = np.array(rt.tick_stats)
+    return stats[:, 1] - stats[:, 2]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0)
@@ -93,6 +145,11 @@ def main() -> None:
               f"{np.percentile(np.abs(err), 99) * 1e6:6.0f}us {np.median(own) * 1e6:10.0f}us "
               f"{np.percentile(own, 99) * 1e6:6.0f}us {np.median(stats[:, 2]) * 1e6:10.0f}us  "
               f"{summary.stop}")
+    robot = robot_with(1)
+    gait = load_gait(REPO_ROOT / "gaits" / "sprint.yaml", robot)
+    own = echo_tick_cost(robot, gait)
+    print(f"runtime's own work per tick with an echo bus (no emulator in the process): "
+          f"p50 {np.median(own) * 1e6:.0f} us, p99 {np.percentile(own, 99) * 1e6:.0f} us")
     print("overruns: ticks that ended past their deadline; baseline: the same loop doing "
           "nothing (this machine's own stalls). own CPU: the runtime's work per tick, "
           "bus exchange excluded (target < 150 us).")

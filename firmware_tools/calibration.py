@@ -141,6 +141,19 @@ def solve_signs(robot: RobotDescription, leg: int, marks: np.ndarray, raw: np.nd
                      q_est[best] - target_q, margin)
 
 
+def sample_marks(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operator,
+                 leg: int, settings: CalibrationSettings) -> np.ndarray:
+    """The operator puts the foot of ``leg`` on each mark; its raw angles there, (M, 3)."""
+    feet = jig.mark_feet(robot)
+    joints = [3 * leg + j for j in range(3)]
+    raws = []
+    for k in range(jig.marks.shape[1]):
+        operator.mark(leg, k, jig.marks[leg, k], feet[leg, k])
+        raws.append(sample_raw(bus, operator, settings, f"{LEGS[leg]} mark {k}",
+                               joints).reshape(4, 3)[leg])
+    return np.array(raws)
+
+
 def calibrate(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operator,
               legs: list[int], settings: CalibrationSettings | None = None,
               previous: Calibration | None = None) -> CalibrationResult:
@@ -153,17 +166,10 @@ def calibrate(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operat
     joints = [3 * leg + j for leg in legs for j in range(3)]
     operator.zero_pose(legs)
     zero = sample_raw(bus, operator, settings, "the zero pose", joints).reshape(4, 3)
-    feet = jig.mark_feet(robot)
     results = []
     for leg in legs:
-        raws = []
-        for k in range(jig.marks.shape[1]):
-            operator.mark(leg, k, jig.marks[leg, k], feet[leg, k])
-            leg_joints = [3 * leg + j for j in range(3)]
-            raws.append(sample_raw(bus, operator, settings, f"{LEGS[leg]} mark {k}",
-                                   leg_joints).reshape(4, 3)[leg])
-        results.append(solve_signs(robot, leg, jig.marks[leg], np.array(raws), zero[leg],
-                                   settings))
+        raws = sample_marks(bus, robot, jig, operator, leg, settings)
+        results.append(solve_signs(robot, leg, jig.marks[leg], raws, zero[leg], settings))
     offset = previous.offset.copy() if previous is not None else np.zeros((4, 3))
     sign = previous.sign.copy() if previous is not None else np.ones((4, 3), dtype=int)
     for res in results:
@@ -188,16 +194,12 @@ def verify(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operator,
     """The round trip only, against an existing calibration: residuals, nothing written."""
     settings = settings or CalibrationSettings()
     bus.exit_motor_mode()
-    feet = jig.mark_feet(robot)
     out = []
     for leg in legs:
-        raws = []
-        for k in range(jig.marks.shape[1]):
-            operator.mark(leg, k, jig.marks[leg, k], feet[leg, k])
-            raws.append(sample_raw(bus, operator, settings, f"{LEGS[leg]} mark {k}",
-                                   [3 * leg + j for j in range(3)]).reshape(4, 3)[leg])
-        raw = np.array(raws)
-        q_est = calibration.sign[leg] * (raw - calibration.offset[leg])
+        raw = sample_marks(bus, robot, jig, operator, leg, settings)
+        full = np.repeat(calibration.offset[None], len(raw), axis=0)  # (M, 4, 3)
+        full[:, leg] = raw
+        q_est = calibration.to_model(full)[:, leg]  # the calibration's own conversion
         target_q = kinematics.ik(kinematics.fk(jig.marks[leg], robot), robot, leg=leg)
         err = np.linalg.norm(kinematics.fk(q_est, robot) - kinematics.fk(jig.marks[leg], robot),
                              axis=-1)

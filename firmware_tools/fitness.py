@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
-FITNESSES = ("grounded", "report")
+FITNESSES = ("grounded", "report")  # the simulator's; optimise also takes "physics"
 
 # ------------------------------------------------------------------ per step
 

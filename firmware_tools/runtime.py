@@ -165,6 +165,7 @@ class Runtime:
         self._missed = np.zeros(12, dtype=int)
         self._track_bad = 0
         self._waiting = np.zeros(4, dtype=int)
+        self._ref_on_target = np.ones(4, dtype=bool)
         self._fresh = np.ones((4, 3), dtype=bool)
         # Optional timing of every gait tick: (wall start, thread CPU of the tick, thread CPU
         # inside the bus exchange, wall duration); benchmarks set it to a list.
@@ -214,9 +215,9 @@ class Runtime:
         A setpoint that would leave the joint limits (further out than the last one:
         the move to the start pose may begin outside them) is a fault."""
         out = self._outside(ref)
-        if np.any((out > 1e-9) & (out > self._outside(prev) + 1e-12)):
-            leg, j = (int(v) for v in np.argwhere((out > 1e-9)
-                                                  & (out > self._outside(prev) + 1e-12))[0])
+        worse = (out > 1e-9) & (out > self._outside(prev) + 1e-12)
+        if worse.any():
+            leg, j = (int(v) for v in np.argwhere(worse)[0])
             raise SafetyFault(f"setpoint {LEGS[leg]} {JOINTS[j]} = {ref[leg, j]:.4f} rad would "
                               f"leave its joint limits [{self.q_min[j]}, {self.q_max[j]}]")
         vel = (ref - prev) * self.s.rate
@@ -260,7 +261,7 @@ class Runtime:
     def _check_reach(self, ref: np.ndarray, target: np.ndarray, at_target: np.ndarray) -> None:
         """A leg whose reference sits on its waypoint but whose servos do not get there
         within ``reach_timeout`` (in ticks) is a fault: a stuck or blocked joint."""
-        waiting = np.all(ref == target, axis=1) & ~at_target
+        waiting = self._ref_on_target & ~at_target
         self._waiting = np.where(waiting, self._waiting + 1, 0)
         late = self._waiting >= max(1, round(self.s.reach_timeout * self.s.rate))
         if late.any():
@@ -399,8 +400,8 @@ class Runtime:
             self._send(ref, prev, self.kp, self.kd)
             tick = summ.ticks = tick + 1
             # 4. touch-downs on the feedback
-            at_target = np.all(ref == target, axis=1) & np.all(np.abs(self._fb - target) < tol,
-                                                                 axis=1)
+            self._ref_on_target = np.all(ref == target, axis=1)
+            at_target = self._ref_on_target & np.all(np.abs(self._fb - target) < tol, axis=1)
             events += engine.touch_down(at_target)
             t = self.clock() - self._t0
             for ev in events:

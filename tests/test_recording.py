@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -75,7 +77,8 @@ def test_replay_web_binds_to_localhost_only(tmp_path):
     port, grpc = free_port(), free_port()
     p = subprocess.Popen([sys.executable, "-m", "firmware_tools", "replay", str(log), "--web",
                           "--port", str(port), "--grpc-port", str(grpc)], cwd=REPO_ROOT,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
     try:
         line = p.stdout.readline()
         assert f"http://127.0.0.1:{port}/" in line
@@ -89,5 +92,6 @@ def test_replay_web_binds_to_localhost_only(tmp_path):
         ours = [ln for ln in listening.splitlines() if f":{port} " in ln or f":{grpc} " in ln]
         assert ours and all("127.0.0.1:" in ln for ln in ours), listening
     finally:
-        p.terminate()
+        os.killpg(p.pid, signal.SIGTERM)  # the viewer and anything it started
         p.wait(timeout=10)
+    assert subprocess.run(["pgrep", "-f", f"web-viewer-port {port}"]).returncode == 1

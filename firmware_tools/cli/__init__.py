@@ -16,8 +16,8 @@ from firmware_tools.errors import UserError
 
 # One module per subcommand in this package, each with ``add_parser(subparsers)`` and ``run(args)``.
 COMMANDS: tuple[str, ...] = (
-    "evaluate", "simulate", "optimise", "trot", "calibrate", "upload", "run", "replay", "robot",
-    "servos", "demo",
+    "evaluate", "simulate", "physics", "optimise", "trot", "calibrate", "upload", "run",
+    "replay", "robot", "servos", "demo",
 )
 
 EXIT_USER_ERROR = 2

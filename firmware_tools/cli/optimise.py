@@ -42,8 +42,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--optimiser", choices=OPTIMISERS,
                    help="ga (the report's, SPEC §7) or cmaes; default per event: "
                    + ", ".join(f"{k} {v}" for k, v in DEFAULT_OPTIMISER.items()))
-    p.add_argument("--fitness", choices=FITNESSES, default="grounded",
-                   help="grounded (default: SPEC §6b) or report (§6 alone)")
+    p.add_argument("--fitness", choices=(*FITNESSES, "physics"), default="grounded",
+                   help="grounded (default: SPEC §6b), report (§6 alone), or physics (the "
+                   "speed measured on the MuJoCo model over 3 cycles; a fall is -inf; slow: "
+                   "some 7 candidates/s on 2 cores)")
     p.add_argument("--population", type=int,
                    help="individuals per generation (GA default 90; CMA-ES default its own "
                    "4 + 3 ln n)")
@@ -137,14 +139,15 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = optimise(opt, start.rp, robot, args.event, args.fitness,
                           generations=generations, budget=args.budget,
-                          workers=args.workers, on_generation=progress)
+                          workers=args.workers, on_generation=progress, template=start)
     finally:
         if bar is not None:
             bar.close()
         if rrd is not None:
             rrd.close()
     best_gait = start.with_waypoints(result.best_waypoints)
-    ev = simulate(best_gait, robot, event=args.event, fitness=args.fitness)
+    sim_fitness = "grounded" if args.fitness == "physics" else args.fitness
+    ev = simulate(best_gait, robot, event=args.event, fitness=sim_fitness)
     provenance = {
         "tool": "firmware-tools optimise",
         "version": __version__,
@@ -166,13 +169,19 @@ def run(args: argparse.Namespace) -> int:
         "evaluations": result.evaluations,
         "created": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat(),
     }
+    evaluation = {k: v for k, v in evaluation_json(ev).items() if k != "gait"}
+    if args.fitness == "physics":
+        from firmware_tools.physics.check import physics_check
+
+        evaluation["physics"] = physics_check(best_gait.with_waypoints(
+            best_gait.waypoints, event=args.event), robot, cycles=20).to_dict()
     gait = best_gait.with_waypoints(
         result.best_waypoints,
         name=args.name or out.stem,
         event=args.event,
         robot=robot.reference(),
         provenance=provenance,
-        evaluation={k: v for k, v in evaluation_json(ev).items() if k != "gait"},
+        evaluation=evaluation,
     )
     gait.save(out)
     write_history(history_path, result.history)

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -50,8 +50,16 @@ def summary(path: Path) -> str:
 
 
 def _rerun() -> str:
-    exe = Path(sys.executable).with_name("rerun")
-    found = str(exe) if exe.exists() else shutil.which("rerun")
+    """The viewer binary itself (not the Python launcher that would run it as a child)."""
+    try:
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).parent / "rerun"
+        if exe.exists():
+            return str(exe)
+    except ImportError:
+        pass
+    found = shutil.which("rerun")
     if not found:
         raise UserError("the rerun viewer is not installed (pip install rerun-sdk)")
     return found
@@ -76,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"web viewer (127.0.0.1 only): {url}  (Ctrl-C stops)", flush=True)
     else:
         cmd = [_rerun(), str(path)]
-    try:
-        return subprocess.call(cmd)
-    except KeyboardInterrupt:
-        return 0
+    sys.stdout.flush()
+    # Become the viewer (no child left behind when this process is stopped).
+    os.execv(cmd[0], cmd)
+    return 0  # not reached

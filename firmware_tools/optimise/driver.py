@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from firmware_tools.batch import evaluate_population
+from firmware_tools.batch import default_workers, evaluate_population
+from firmware_tools.gait import GaitTable
 from firmware_tools.optimise.base import Optimiser
 from firmware_tools.robot import RobotDescription
 
@@ -44,6 +45,31 @@ class OptimiseResult:
     elapsed: float = 0.0
 
 
+Scorer = Callable[[np.ndarray], np.ndarray]
+
+
+def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: str,
+           workers: int | None = None, template: GaitTable | None = None,
+           physics_cycles: int = 3) -> Scorer:
+    """Candidates (n, 4, K, 3) -> scores: the batched evaluator (``grounded``, ``report``)
+    or the physics check (``physics``: measured speed, ``-inf`` for a fall)."""
+    if fitness != "physics":
+        return lambda cands: evaluate_population(cands, rp, robot, event, fitness, workers).score
+    if template is None:
+        raise ValueError("the physics fitness needs a template gait")
+    from firmware_tools.physics.check import physics_population, physics_score
+
+    tmpl = template.with_waypoints(template.waypoints, event=event)
+    n_workers = workers or default_workers()
+
+    def score(cands: np.ndarray) -> np.ndarray:
+        res = physics_population([tmpl.with_waypoints(c) for c in cands], robot,
+                                 cycles=physics_cycles, workers=n_workers)
+        return np.array([physics_score(r) for r in res])
+
+    return score
+
+
 def optimise(
     optimiser: Optimiser,
     rp: tuple[bool, ...],
@@ -54,24 +80,21 @@ def optimise(
     budget: int | None = None,
     workers: int | None = None,
     on_generation: Callable[[GenerationRecord], None] | None = None,
+    template: GaitTable | None = None,
 ) -> OptimiseResult:
     """Run until ``generations`` generations or ``budget`` evaluations (whichever first)."""
     if generations is None and budget is None:
         raise ValueError("give generations or budget")
+    score = scorer(rp, robot, event, fitness, workers, template)
     with threadpool_limits(1, user_api="blas"):
-        return _run(optimiser, rp, robot, event, fitness, generations, budget, workers,
-                    on_generation)
+        return _run(optimiser, score, generations, budget, on_generation)
 
 
 def _run(
     optimiser: Optimiser,
-    rp: tuple[bool, ...],
-    robot: RobotDescription,
-    event: str,
-    fitness: str,
+    score: Scorer,
     generations: int | None,
     budget: int | None,
-    workers: int | None,
     on_generation: Callable[[GenerationRecord], None] | None,
 ) -> OptimiseResult:
     t0 = time.perf_counter()
@@ -83,12 +106,12 @@ def _run(
         cands = optimiser.ask()
         if budget is not None and evals + len(cands) > budget:
             break
-        res = evaluate_population(cands, rp, robot, event, fitness, workers)
-        pop_scores = optimiser.tell(cands, res.score)
+        scores = score(cands)
+        pop_scores = optimiser.tell(cands, scores)
         evals += len(cands)
-        i = int(np.argmax(res.score))
-        if res.score[i] > best:
-            best, best_w = float(res.score[i]), cands[i].copy()
+        i = int(np.argmax(scores))
+        if scores[i] > best:
+            best, best_w = float(scores[i]), cands[i].copy()
         finite = pop_scores[np.isfinite(pop_scores)]
         rec = GenerationRecord(
             generation=optimiser.generation,

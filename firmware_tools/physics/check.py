@@ -5,7 +5,7 @@ a :class:`~firmware_tools.physics.bus.PhysicsBus` on simulated time, so the
 physics sees exactly the setpoint stream the robot would. Reported: distance along
 the heading and lateral drift (sprint), yaw change (rotation), speed or yaw rate
 against the kinematic model's, body roll / pitch extremes, foot slip in stance,
-and whether the robot fell (body below half its start height, or tipped past 45°).
+and whether the robot fell (body below half its start height, or tipped past 30°).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from firmware_tools.runtime import Runtime, RuntimeSettings
 from firmware_tools.sim import simulate
 
 FALL_HEIGHT = 0.5  # fraction of the start height
-FALL_TILT = math.radians(45)
+FALL_TILT = math.radians(30)
 
 
 @dataclass
@@ -167,3 +167,28 @@ def physics_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
         gait.name, gait.event, summary.cycles, summary.gait_time, x1 - x0, y1 - y0, yaw, speed,
         model_speed, speed / model_speed if model_speed else math.nan, obs.max_roll,
         obs.max_pitch, obs.max_slip, obs.fell, reason)
+
+
+def physics_score(result: PhysicsResult) -> float:
+    """The physics fitness: the measured speed (m/s or rad/s); ``-inf`` for a fall."""
+    return -math.inf if result.fell or not math.isfinite(result.speed) else result.speed
+
+
+def _check_one(args: tuple) -> PhysicsResult:
+    gait, robot, cycles, rate = args
+    return physics_check(gait, robot, cycles=cycles, rate=rate)
+
+
+def physics_population(gaits: list[GaitTable], robot: RobotDescription, cycles: int = 3,
+                       rate: float = 200.0, workers: int = 1) -> list[PhysicsResult]:
+    """Physics checks of many gaits, over ``workers`` processes (MuJoCo and the runtime
+    loop are Python-driven, so processes, not threads, use both cores)."""
+    jobs = [(g, robot, cycles, rate) for g in gaits]
+    if workers <= 1 or len(jobs) <= 1:
+        return [_check_one(j) for j in jobs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(workers, mp_context=ctx) as ex:
+        return list(ex.map(_check_one, jobs, chunksize=max(1, len(jobs) // (4 * workers))))

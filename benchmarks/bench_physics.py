@@ -1,0 +1,84 @@
+"""Physics figures: MuJoCo steps per second, and physics checks per second on 1 and 2 cores.
+
+A physics check here is 3 gait cycles of the sprint trot at 200 Hz (the setting
+``optimise --fitness physics`` uses), driven by the runtime loop.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from _common import machine, population
+
+from firmware_tools.physics.check import physics_population, start_state
+from firmware_tools.physics.model import PhysicsModel
+
+
+def steps_per_second(robot, gait, seconds: float = 2.0) -> float:
+    import mujoco
+
+    pm = PhysicsModel(robot)
+    d, _ = start_state(pm, gait)
+    d.ctrl[pm.act_p] = d.qpos[pm.qpos_adr]
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(1000):
+            mujoco.mj_step(pm.model, d)
+        n += 1000
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    robot, gait, pop = population("sprint", 16, scale=0.005)
+    gaits = [gait.with_waypoints(w) for w in pop]
+    print(f"machine: {machine()}")
+    sps = steps_per_second(robot, gait)
+    print(f"MuJoCo steps/s (1 ms steps, one model): {sps:,.0f} ({sps / 1000:.0f}x real time)")
+    rates = {}
+    for workers in (1, 2):
+        physics_population(gaits[:2], robot, workers=workers)  # warm up
+        t0 = time.perf_counter()
+        res = physics_population(gaits, robot, workers=workers)
+        el = time.perf_counter() - t0
+        rates[workers] = len(gaits) / el
+        fell = sum(r.fell for r in res)
+        print(f"physics checks/s on {workers} core(s): {rates[workers]:.2f} "
+              f"({len(gaits)} gaits x 3 cycles in {el:.1f} s; {fell} fell; median ratio to the "
+              f"model {np.median([r.ratio for r in res]):.0%})")
+    print(f"2-core scaling: {rates[2] / rates[1]:.2f}x")
+
+
+def model_vs_physics() -> None:
+    """Model speed vs physics speed (20 cycles) for the shipped gaits, the trots, and the
+    best gait found with the report's fitness alone (CMA-ES, 50,000 evaluations, seed 0)."""
+    from firmware_tools.cli.optimise import DEFAULT_SIGMA0
+    from firmware_tools.gait import load_gait
+    from firmware_tools.optimise import make_optimiser, optimise
+    from firmware_tools.optimise.base import SearchSpace
+    from firmware_tools.physics.check import physics_check
+    from firmware_tools.robot import REPO_ROOT, load_robot
+
+    robot = load_robot()
+    rows = []
+    for name in ("trot-sprint", "sprint", "trot-rotation", "rotation"):
+        rows.append((name, load_gait(REPO_ROOT / "gaits" / f"{name}.yaml", robot)))
+    for event in ("sprint", "rotation"):
+        start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
+        space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+        opt = make_optimiser("cmaes", space, None, DEFAULT_SIGMA0["cmaes"], 0, 1, 0)
+        res = optimise(opt, start.rp, robot, event, "report", budget=50_000)
+        rows.append((f"{event}, report fitness", start.with_waypoints(res.best_waypoints)))
+    print("\nmodel vs physics, 20 cycles at 200 Hz (speed: m/s sprint, rad/s rotation)")
+    print(f"{'gait':26s} {'model':>8s} {'physics':>8s} {'ratio':>6s} {'fell':>5s} "
+          f"{'roll':>6s} {'pitch':>6s} {'slip':>7s}")
+    for name, gait in rows:
+        r = physics_check(gait, robot, cycles=20)
+        print(f"{name:26s} {r.model_speed:8.3f} {r.speed:8.3f} {r.ratio:6.0%} "
+              f"{'yes' if r.fell else 'no':>5s} {np.degrees(r.max_roll):5.1f}° "
+              f"{np.degrees(r.max_pitch):5.1f}° {r.max_slip * 1000:5.0f}mm")
+
+
+if __name__ == "__main__":
+    main()
+    model_vs_physics()

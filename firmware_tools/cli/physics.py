@@ -1,0 +1,51 @@
+"""``firmware-tools physics GAIT.yaml``: play a gait on the MuJoCo model and say what it did."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from firmware_tools.cli import add_robot_option
+from firmware_tools.errors import UserError
+from firmware_tools.gait import load_gait
+from firmware_tools.robot import load_robot
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "physics", help="play a gait on a MuJoCo model of the robot (fall, slip, real speed)",
+        description="Stream the setpoints the runtime would (gait engine, SPEC §3 references, "
+        "feedback from the simulated joints) to a MuJoCo model generated from the robot "
+        "description, and report distance, drift, yaw, speed against the model's, roll / pitch, "
+        "stance slip and whether it fell. Deterministic.")
+    p.add_argument("gait", metavar="GAIT.yaml")
+    add_robot_option(p)
+    p.add_argument("--cycles", type=int, default=20, help="gait cycles (20)")
+    p.add_argument("--rate", type=float, default=200.0, help="control rate, Hz (200)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--log", metavar="FILE.rrd", help="record it for the rerun viewer")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        from firmware_tools.physics.check import physics_check
+    except ImportError as exc:  # mujoco missing
+        raise UserError(f"the physics check needs the mujoco package: {exc}") from None
+    if args.cycles < 1:
+        raise UserError(f"--cycles must be at least 1, got {args.cycles}")
+    robot = load_robot(args.robot)
+    gait = load_gait(args.gait, robot)
+    recorder = None
+    if args.log:
+        from firmware_tools.recording import RunRecorder
+
+        recorder = RunRecorder(args.log, robot, gait, args.rate)
+    res = physics_check(gait, robot, cycles=args.cycles, rate=args.rate, recorder=recorder)
+    if args.json:
+        print(json.dumps(res.to_dict()))
+    else:
+        print(res.format())
+        if args.log:
+            print(f"rerun log: {args.log}")
+    return 0
