@@ -166,7 +166,7 @@ def main() -> None:
 
     if args.physics_budget:
         print(f"\nphysics fitness (MuJoCo, 3 cycles per candidate, 2 processes), "
-              f"{args.physics_budget} evaluations, seed 0: best measured speed")
+              f"{args.physics_budget} evaluations, seed 0: best physics-checked score")
         robot = load_robot()
         for event in ("sprint", "rotation"):
             start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)

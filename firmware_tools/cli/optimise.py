@@ -44,8 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    + ", ".join(f"{k} {v}" for k, v in DEFAULT_OPTIMISER.items()))
     p.add_argument("--fitness", choices=(*FITNESSES, "physics"), default="grounded",
                    help="grounded (default: SPEC §6b), report (§6 alone), or physics (the "
-                   "speed measured on the MuJoCo model over 3 cycles; a fall is -inf; slow: "
-                   "some 7 candidates/s on 2 cores)")
+                   "grounded score, capped at the speed measured on the MuJoCo model over 3 "
+                   "cycles / 0.7; a fall is -inf; some 37 candidates/s on 2 cores)")
     p.add_argument("--population", type=int,
                    help="individuals per generation (GA default 90; CMA-ES default its own "
                    "4 + 3 ln n)")
@@ -64,6 +64,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--name", help="name of the written gait (default: the --out file's stem)")
     p.add_argument("--history", metavar="FILE.csv", help="default: OUT with .history.csv")
     p.add_argument("--plot", metavar="FILE.png", help="default: OUT with .history.png")
+    p.add_argument("--physics-cycles", type=int, default=3,
+                   help="--fitness physics: gait cycles per candidate (3)")
     p.add_argument("--log", metavar="FILE.rrd",
                    help="also record the best 5 scores per generation for the rerun viewer")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
@@ -81,6 +83,8 @@ def _check(args: argparse.Namespace) -> None:
         raise UserError(f"--sigma0 must be a positive number, got {args.sigma0}")
     if not (args.tau > 0 and math.isfinite(args.tau)):
         raise UserError(f"--tau must be a positive number, got {args.tau}")
+    if args.physics_cycles < 1:
+        raise UserError(f"--physics-cycles must be at least 1, got {args.physics_cycles}")
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers must be at least 1, got {args.workers}")
     pop = args.population or 90
@@ -139,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = optimise(opt, start.rp, robot, args.event, args.fitness,
                           generations=generations, budget=args.budget,
-                          workers=args.workers, on_generation=progress, template=start)
+                          workers=args.workers, on_generation=progress, template=start,
+                          physics_cycles=args.physics_cycles)
     finally:
         if bar is not None:
             bar.close()
@@ -173,8 +178,9 @@ def run(args: argparse.Namespace) -> int:
     if args.fitness == "physics":
         from firmware_tools.physics.check import physics_check
 
-        evaluation["physics"] = physics_check(best_gait.with_waypoints(
-            best_gait.waypoints, event=args.event), robot, cycles=20).to_dict()
+        named = best_gait.with_waypoints(best_gait.waypoints, event=args.event,
+                                         name=args.name or out.stem)
+        evaluation["physics"] = physics_check(named, robot, cycles=20).to_dict()
     gait = best_gait.with_waypoints(
         result.best_waypoints,
         name=args.name or out.stem,

@@ -52,20 +52,30 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
            workers: int | None = None, template: GaitTable | None = None,
            physics_cycles: int = 3) -> Scorer:
     """Candidates (n, 4, K, 3) -> scores: the batched evaluator (``grounded``, ``report``)
-    or the physics check (``physics``: measured speed, ``-inf`` for a fall)."""
+    or the physics-checked grounded fitness (``physics``).
+
+    ``physics`` is ``min(grounded score, measured speed / PHYSICS_RATIO)``, ``-inf`` for a
+    fall: the model's score, but never more than what the physics shows the robot
+    really doing allows, so the optimum is a gait the robot can walk at (at least)
+    ``PHYSICS_RATIO`` of its model speed."""
     if fitness != "physics":
         return lambda cands: evaluate_population(cands, rp, robot, event, fitness, workers).score
     if template is None:
         raise ValueError("the physics fitness needs a template gait")
-    from firmware_tools.physics.check import physics_population, physics_score
+    from firmware_tools.physics.check import PHYSICS_RATIO, physics_population, physics_score
 
     tmpl = template.with_waypoints(template.waypoints, event=event)
     n_workers = workers or default_workers()
 
     def score(cands: np.ndarray) -> np.ndarray:
-        res = physics_population([tmpl.with_waypoints(c) for c in cands], robot,
+        model = evaluate_population(cands, rp, robot, event, "grounded", workers).score
+        todo = np.flatnonzero(np.isfinite(model))  # invalid in the model: no physics needed
+        out = np.full(len(cands), -np.inf)
+        res = physics_population([tmpl.with_waypoints(cands[i]) for i in todo], robot,
                                  cycles=physics_cycles, workers=n_workers)
-        return np.array([physics_score(r) for r in res])
+        for i, r in zip(todo, res, strict=True):
+            out[i] = min(model[i], physics_score(r) / PHYSICS_RATIO)
+        return out
 
     return score
 
@@ -81,11 +91,12 @@ def optimise(
     workers: int | None = None,
     on_generation: Callable[[GenerationRecord], None] | None = None,
     template: GaitTable | None = None,
+    physics_cycles: int = 3,
 ) -> OptimiseResult:
     """Run until ``generations`` generations or ``budget`` evaluations (whichever first)."""
     if generations is None and budget is None:
         raise ValueError("give generations or budget")
-    score = scorer(rp, robot, event, fitness, workers, template)
+    score = scorer(rp, robot, event, fitness, workers, template, physics_cycles)
     with threadpool_limits(1, user_api="blas"):
         return _run(optimiser, score, generations, budget, on_generation)
 

@@ -26,6 +26,7 @@ from firmware_tools.runtime import Runtime, RuntimeSettings
 from firmware_tools.sim import simulate
 
 FALL_HEIGHT = 0.5  # fraction of the start height
+PHYSICS_RATIO = 0.7  # a gait passes when its real speed is at least this much of the model's
 FALL_TILT = math.radians(30)
 
 
