@@ -45,6 +45,10 @@ class SafetyFault(Exception):
     """Something that must end the run in the safe stop; the message is the reason."""
 
 
+class PreflightError(Exception):
+    """The robot is not ready to run (a servo does not answer); nothing was moved."""
+
+
 class Recorder(Protocol):
     """Where a run is logged (rerun, or nothing): called from the loop, must be cheap."""
 
@@ -464,7 +468,4 @@ class Runtime:
         else:
             self.rec.event(self.clock() - self._t0, "motor mode off on all 12 servos")
 
-
-class PreflightError(Exception):
-    pass
 

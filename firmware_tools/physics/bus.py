@@ -70,8 +70,7 @@ class PhysicsBus:
 
     def _mode(self, joints: Iterable[int], on: bool) -> CycleResult:
         self.motor_mode[list(joints)] = on
-        return CycleResult(*(self._state().position, self._state().velocity,
-                             self._state().torque), [], 0.0)
+        return self._state()
 
     def enter_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult:
         return self._mode(joints, True)
