@@ -24,7 +24,7 @@ import numpy as np
 from firmware_tools import JOINTS, LEGS
 from firmware_tools.fileio import atomic_write_text, dump_yaml, load_yaml
 from firmware_tools.robot import RobotDescription
-from firmware_tools.schema import Reader, _kind
+from firmware_tools.schema import Reader, describe_value
 
 CALIBRATION_FORMAT = "firmware-tools/calibration@1"
 
@@ -103,11 +103,12 @@ def calibration_from_dict(data: Any, path: str | Path | None = None,
         offset[i] = r.vector(r.key(entry, "offset", f"legs.{leg}"), f"legs.{leg}.offset", 3)
         signs = r.key(entry, "sign", f"legs.{leg}")
         if not isinstance(signs, list) or len(signs) != 3:
-            raise r.fail(f"legs.{leg}.sign", f"must list 3 signs (1 or -1), got {_kind(signs)}")
+            got = describe_value(signs)
+            raise r.fail(f"legs.{leg}.sign", f"must list 3 signs (1 or -1), got {got}")
         for j, s in enumerate(signs):
             if isinstance(s, bool) or s not in (1, -1) or not isinstance(s, (int, float)):
                 raise r.fail(f"legs.{leg}.sign[{j}]",
-                             f"{JOINTS[j]}: a sign must be 1 or -1, got {_kind(s)}")
+                             f"{JOINTS[j]}: a sign must be 1 or -1, got {describe_value(s)}")
             sign[i, j] = int(s)
     report = data.get("report")
     if report is not None:

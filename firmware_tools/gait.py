@@ -28,7 +28,7 @@ from firmware_tools import JOINTS, LEGS
 from firmware_tools.errors import FileFormatError
 from firmware_tools.fileio import atomic_write_text, dump_yaml, load_yaml
 from firmware_tools.robot import RobotDescription
-from firmware_tools.schema import Reader, _kind
+from firmware_tools.schema import Reader, describe_value
 
 GAIT_FORMAT = "firmware-tools/gait@1"
 EVENTS = ("sprint", "rotation")
@@ -166,10 +166,10 @@ def gait_from_dict(
 
 def _read_rp(r: Reader, value: Any) -> tuple[bool, ...]:
     if not isinstance(value, list) or not value:
-        raise r.fail("rp", f"must be a non-empty list of true/false, got {_kind(value)}")
+        raise r.fail("rp", f"must be a non-empty list of true/false, got {describe_value(value)}")
     for i, v in enumerate(value):
         if not isinstance(v, bool):
-            raise r.fail(f"rp[{i}]", f"must be true or false, got {_kind(v)}")
+            raise r.fail(f"rp[{i}]", f"must be true or false, got {describe_value(v)}")
     return tuple(value)
 
 
@@ -181,12 +181,13 @@ def _read_legs(r: Reader, value: Any, k_rp: int) -> np.ndarray:
         field_name = f"legs.{leg}"
         wps = r.key(legs, leg, "legs")
         if not isinstance(wps, list) or not wps:
-            raise r.fail(field_name, f"must be a non-empty list of waypoints, got {_kind(wps)}")
+            got = describe_value(wps)
+            raise r.fail(field_name, f"must be a non-empty list of waypoints, got {got}")
         leg_rows = []
         for i, wp in enumerate(wps):
             where = f"{field_name}[{i}]"
             if not isinstance(wp, list) or len(wp) != 3:
-                got = _kind(wp)
+                got = describe_value(wp)
                 raise r.fail(where, f"must hold 3 numbers (q1, q2, q3), got {got} (ragged)")
             leg_rows.append(tuple(r.number(v, f"{where}[{j}]") for j, v in enumerate(wp)))
         if rows and len(leg_rows) != len(rows[0]):

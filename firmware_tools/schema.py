@@ -26,7 +26,7 @@ class Reader:
     def mapping(self, value: Any, field: str | None) -> Mapping[str, Any]:
         if not isinstance(value, Mapping):
             what = "the file" if field is None else "this field"
-            raise self.fail(field, f"{what} must be a mapping, got {_kind(value)}")
+            raise self.fail(field, f"{what} must be a mapping, got {describe_value(value)}")
         return value
 
     def only_keys(
@@ -54,7 +54,7 @@ class Reader:
         non_negative: bool = False,
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(field, f"must be a number, got {_kind(value)}")
+            raise self.fail(field, f"must be a number, got {describe_value(value)}")
         x = float(value)
         if not math.isfinite(x):
             raise self.fail(field, f"must be finite, got {x}")
@@ -66,25 +66,26 @@ class Reader:
 
     def vector(self, value: Any, field: str, n: int) -> tuple[float, ...]:
         if not isinstance(value, (list, tuple)):
-            raise self.fail(field, f"must be a list of {n} numbers, got {_kind(value)}")
+            raise self.fail(field, f"must be a list of {n} numbers, got {describe_value(value)}")
         if len(value) != n:
             raise self.fail(field, f"must hold {n} numbers, got {len(value)}")
         return tuple(self.number(v, f"{field}[{i}]") for i, v in enumerate(value))
 
     def string(self, value: Any, field: str) -> str:
         if not isinstance(value, str) or not value:
-            raise self.fail(field, f"must be a non-empty string, got {_kind(value)}")
+            raise self.fail(field, f"must be a non-empty string, got {describe_value(value)}")
         return value
 
     def integer(self, value: Any, field: str, lo: int | None = None, hi: int | None = None) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(field, f"must be an integer, got {_kind(value)}")
+            raise self.fail(field, f"must be an integer, got {describe_value(value)}")
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             raise self.fail(field, f"must be in [{lo}, {hi}], got {value}")
         return value
 
 
-def _kind(value: Any) -> str:
+def describe_value(value: Any) -> str:
+    """What a value is, for error messages: `text 'abc'`, `a list of 2`, `nothing`."""
     if value is None:
         return "nothing"
     if isinstance(value, bool):
