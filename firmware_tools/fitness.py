@@ -190,3 +190,12 @@ def group_speed(travel: np.ndarray, cycle_time: float) -> float:
     d_a = (travel[0] + travel[3]) / 2.0
     d_b = (travel[1] + travel[2]) / 2.0
     return (d_a + d_b) / cycle_time
+
+
+def cycle_travel(feet_wp: np.ndarray, rp: np.ndarray, rotation: bool) -> float:
+    """``D_A + D_B`` of one cycle from the robot-frame waypoint feet (4, K, 3): the
+    distance (m) or angle (rad) the body covers per cycle; the speed is this over ``T``."""
+    rp = np.asarray(rp, dtype=np.bool_)
+    travel = np.array([stance_travel(feet_wp[leg, :, 0], feet_wp[leg, :, 1], rp, rotation)
+                       for leg in range(4)])
+    return float(group_speed(travel, 1.0))

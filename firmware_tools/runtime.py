@@ -33,7 +33,7 @@ from firmware_tools.bus.servobus import CycleResult, ServoBus, bus_load
 from firmware_tools.calibration_file import Calibration
 from firmware_tools.engine import EngineEvent, GaitEngine
 from firmware_tools.errors import UserError
-from firmware_tools.fitness import stance_travel
+from firmware_tools.fitness import cycle_travel
 from firmware_tools.gait import GaitTable
 from firmware_tools.motor import clamp_target, motor_step
 from firmware_tools.robot import RobotDescription
@@ -163,9 +163,8 @@ class Runtime:
         self._abort: str | None = None
         self.summary = RunSummary(gait.name, gait.event)
         feet_wp = kinematics.waypoint_feet(gait.waypoints, robot)
-        travel = [stance_travel(feet_wp[i, :, 0], feet_wp[i, :, 1], gait.rp_array,
-                                gait.event == "rotation") for i in range(4)]
-        self.summary.travel_per_cycle = ((travel[0] + travel[3]) / 2 + (travel[1] + travel[2]) / 2)
+        self.summary.travel_per_cycle = cycle_travel(feet_wp, gait.rp_array,
+                                                     gait.event == "rotation")
         self._missed = np.zeros(12, dtype=int)
         self._track_bad = 0
         self._waiting = np.zeros(4, dtype=int)

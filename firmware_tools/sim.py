@@ -17,11 +17,10 @@ from firmware_tools import LEGS, kinematics
 from firmware_tools.engine import EngineEvent, GaitEngine
 from firmware_tools.fitness import (
     FITNESSES,
+    cycle_travel,
     ground_level,
     ground_slip,
-    group_speed,
     stability_penalty,
-    stance_travel,
     support_distance,
     swing_foot_below,
 )
@@ -118,9 +117,7 @@ def simulate(
         report = grounded = None
         if valid:
             wp_feet = kinematics.waypoint_feet(W, robot)  # (4, K, 3)
-            travel = np.array([stance_travel(wp_feet[leg, :, 0], wp_feet[leg, :, 1], rp,
-                                             event == "rotation") for leg in range(4)])
-            speed = group_speed(travel, t)
+            speed = cycle_travel(wp_feet, rp, event == "rotation") / t
             report = speed - stab_pen
             grounded = report - ground_pen
         score = grounded if fitness == "grounded" else report

@@ -46,6 +46,11 @@ def evaluation_json(ev: Evaluation, name: str | None = None) -> dict:
             for k, v in out.items()}
 
 
+def evaluation_record(ev: Evaluation) -> dict:
+    """What a gait table records under ``evaluation`` (the JSON fields, no gait name)."""
+    return {k: v for k, v in evaluation_json(ev).items() if k != "gait"}
+
+
 def format_evaluation(ev: Evaluation, name: str) -> str:
     unit = "m/s" if ev.event == "sprint" else "rad/s"
     if not ev.valid:

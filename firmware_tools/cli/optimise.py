@@ -11,7 +11,7 @@ from pathlib import Path
 
 from firmware_tools import __version__
 from firmware_tools.cli import add_robot_option
-from firmware_tools.cli.evaluate import evaluation_json, format_evaluation
+from firmware_tools.cli.evaluate import evaluation_record, format_evaluation
 from firmware_tools.errors import UserError
 from firmware_tools.fitness import FITNESSES
 from firmware_tools.gait import EVENTS, load_gait
@@ -174,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
         "evaluations": result.evaluations,
         "created": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat(),
     }
-    evaluation = {k: v for k, v in evaluation_json(ev).items() if k != "gait"}
+    evaluation = evaluation_record(ev)
     if args.fitness == "physics":
         from firmware_tools.physics.check import physics_check
 

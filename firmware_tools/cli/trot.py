@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from firmware_tools.cli import add_robot_option
-from firmware_tools.cli.evaluate import format_evaluation
+from firmware_tools.cli.evaluate import evaluation_record, format_evaluation
 from firmware_tools.gait import EVENTS
 from firmware_tools.robot import load_robot
 from firmware_tools.sim import simulate
@@ -41,14 +41,9 @@ def run(args: argparse.Namespace) -> int:
     gait = trot_gait(robot, args.event, args.stride, args.reach, args.height, args.lift,
                      args.stance, args.name)
     ev = simulate(gait, robot)
-    gait = gait.with_waypoints(gait.waypoints, evaluation=_eval_record(ev))
+    gait = gait.with_waypoints(gait.waypoints, evaluation=evaluation_record(ev))
     gait.save(args.out)
     print(f"wrote {args.out}")
     print(format_evaluation(ev, gait.name))
     return 0
 
-
-def _eval_record(ev: object) -> dict:
-    from firmware_tools.cli.evaluate import evaluation_json
-
-    return {k: v for k, v in evaluation_json(ev).items() if k != "gait"}
