@@ -48,7 +48,7 @@ class Operator(Protocol):
 class CalibrationSettings:
     samples: int = 10
     sample_interval: float = 0.01  # s
-    retries: int = 3  # cycles retried when a reply is missing
+    retries: int = 5  # cycles retried (over some 0.6 s) when a reply is missing
     max_motion: float = 0.003  # rad, peak to peak over the window
     max_noise: float = 0.001  # rad, standard deviation over the window
     residual_tol: float = 0.003  # m at the foot
@@ -85,7 +85,7 @@ def sample_raw(bus: ServoBus, operator: Operator, settings: CalibrationSettings,
         for attempt in range(settings.retries):  # a lost frame is not a dead servo
             if not res.missing:
                 break
-            time.sleep(0.005 * 3**attempt)  # spread the retries over some 0.2 s
+            time.sleep(0.005 * 3**attempt)  # spread the retries: a stall is not a dead servo
             res = bus.read_positions()
         if res.missing:
             raise CalibrationRefused(f"no reply from {bus.describe_missing(res.missing)} "

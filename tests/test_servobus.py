@@ -161,9 +161,14 @@ def test_can_trace_records_both_directions(rig, tmp_path, suffix, robot):
         bus.close()
         trace.close()
     frames = list(can.LogReader(str(path)))
-    assert len(frames) == trace.frames == 72  # 3 x (12 sent + 12 received)
+    c = bus.counters
+    assert c.sent == 36  # 3 x 12 commands
+    # every frame in both directions; replies a stalled VM delayed past a timeout are
+    # still recorded when they arrive (as stale ones), so count what the bus saw
+    assert len(frames) == trace.frames == c.sent + c.received
     ids = [f.arbitration_id for f in frames]
-    assert ids.count(0) == 36  # the replies, on the master id
+    assert ids.count(0) == c.received > 0  # the replies, on the master id
+    assert sorted(set(ids) - {0}) == list(range(1, 13))
     if suffix == ".asc":
         text = path.read_text()
         assert " Rx " in text and " Tx " in text
