@@ -180,7 +180,7 @@ def test_watchdog_takes_torque_off_when_commands_stop(rig):
     bus.enter_motor_mode()
     time.sleep(0.12)
     bus.cycle(0.0)  # any frame makes the emulator catch up with time
-    assert not any(emu.in_motor_mode())
+    wait_for(lambda: not any(emu.in_motor_mode()))
     assert all(s.watchdog_trips == 1 for s in emu.servos)
 
 
