@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 import time
 
 import can
@@ -191,6 +192,9 @@ def test_servos_command_on_the_virtual_bus(tmp_path):
     res = cli("servos", "--bus", "virtual", "--can-log", str(log))
     assert res.returncode == 0, res.stderr
     assert "FL: q1" in res.stdout and "max 333 Hz" in res.stdout
-    assert len(list(can.LogReader(str(log)))) == 24
+    sent, received = (int(v) for v in
+                      re.search(r"frames: (\d+) sent, (\d+) received", res.stdout).groups())
+    assert sent % 12 == 0 and sent >= 12
+    assert len(list(can.LogReader(str(log)))) == sent + received
     res = cli("servos", "--bus", "virtual", "--channel", "nope=x")
     assert res.returncode == 2 and "unknown robot channel" in res.stderr

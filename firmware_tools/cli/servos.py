@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 from firmware_tools import JOINTS, LEGS
 from firmware_tools.cli import add_robot_option
@@ -26,6 +27,11 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     with open_bus(args, robot) as s:
         res = s.bus.read_positions()
+        for attempt in range(3):  # a lost frame is not a dead servo: ask again, spaced out
+            if not res.missing:
+                break
+            time.sleep(0.005 * 3**attempt)
+            res = s.bus.read_positions()
         for i, leg in enumerate(LEGS):
             cells = []
             for j, name in enumerate(JOINTS):
