@@ -53,10 +53,8 @@ class Calibration:
         return self.sign * (np.asarray(raw, dtype=float) - self.offset)
 
     def velocity_to_raw(self, dq: np.ndarray) -> np.ndarray:
+        """Model joint velocities -> servo velocities: ``sign·dq``."""
         return self.sign * np.asarray(dq, dtype=float)
-
-    def velocity_to_model(self, draw: np.ndarray) -> np.ndarray:
-        return self.sign * np.asarray(draw, dtype=float)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"format": CALIBRATION_FORMAT}

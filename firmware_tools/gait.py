@@ -89,11 +89,6 @@ class GaitTable:
     def rp_array(self) -> np.ndarray:
         return np.array(self.rp, dtype=bool)
 
-    def stance_moves(self) -> list[int]:
-        """Indices ``i`` whose move ``i -> i+1`` (cyclic) is a stance move."""
-        k = self.K
-        return [i for i in range(k) if self.rp[i] and self.rp[(i + 1) % k]]
-
     def with_waypoints(self, waypoints: np.ndarray, **changes: Any) -> GaitTable:
         """A copy with other waypoints (and any other field changed)."""
         return replace(self, waypoints=np.array(waypoints, dtype=float), **changes)

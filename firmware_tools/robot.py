@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from firmware_tools import LEGS
 from firmware_tools.errors import FileFormatError
 from firmware_tools.fileio import load_yaml
 from firmware_tools.hardware import (
@@ -157,12 +156,6 @@ class RobotDescription:
         """What a gait table or calibration records about the robot it was made for."""
         return {"name": self.name, "sha256": self.sha256}
 
-    def to_yaml_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"format": ROBOT_FORMAT, "name": self.name}
-        out.update({k: v for k, v in self.canonical().items() if k != "format"})
-        out.update({k: v for k, v in self.extra.items()})
-        return out
-
 
 def _canon(value: Any) -> Any:
     if isinstance(value, dict):
@@ -232,10 +225,3 @@ def load_robot(path: str | os.PathLike[str] | None = None) -> RobotDescription:
         raise FileFormatError(p, None, "is a directory, expected a robot description YAML file")
     return robot_from_dict(load_yaml(p), p)
 
-
-def leg_index(name: str) -> int:
-    """Index of a leg name in the fixed order FL, FR, RL, RR."""
-    try:
-        return LEGS.index(name)
-    except ValueError:
-        raise ValueError(f"unknown leg {name!r} (expected one of {', '.join(LEGS)})") from None

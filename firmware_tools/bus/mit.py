@@ -47,10 +47,6 @@ def float_to_uint(x: float, lo: float, hi: float, bits: int, name: str = "value"
     return int((x - lo) * ((1 << bits) - 1) / (hi - lo))
 
 
-def uint_to_float(u: int, lo: float, hi: float, bits: int) -> float:
-    return u * (hi - lo) / ((1 << bits) - 1) + lo
-
-
 class MitCodec:
     """Encoder / decoder for one actuator model, with its scale factors worked out once
     (12 commands and 12 replies take some 30 µs in CPython)."""

@@ -28,9 +28,6 @@ from firmware_tools.bus.mit import (
 )
 from firmware_tools.hardware import ActuatorModel, ServoMap
 
-COMMAND_BITS = 135  # 8-byte classical frame, 11-bit id, worst-case bit stuffing
-REPLY_BITS = 115  # 6-byte frame
-
 
 def frame_bits(n_bytes: int) -> int:
     """Worst-case bits on the wire of a classical CAN frame with an 11-bit id and
