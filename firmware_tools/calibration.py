@@ -71,11 +71,9 @@ class CalibrationResult:
     legs: list[LegResult] = field(default_factory=list)
 
 
-def sample_raw(bus: ServoBus, operator: Operator, settings: CalibrationSettings,
-               what: str, joints: list[int]) -> np.ndarray:
-    """Mean raw angle of every servo over the sampling window (torque off), (12,).
-
-    Refuses if a servo does not answer, or a joint of ``joints`` moved or is noisy."""
+def _read_window(bus: ServoBus, operator: Operator, settings: CalibrationSettings,
+                 what: str) -> np.ndarray:
+    """``settings.samples`` torque-off readings of every servo, (samples, 12)."""
     rows = []
     for i in range(settings.samples):
         if i:
@@ -91,19 +89,38 @@ def sample_raw(bus: ServoBus, operator: Operator, settings: CalibrationSettings,
             raise CalibrationRefused(f"no reply from {bus.describe_missing(res.missing)} "
                                      f"while sampling {what}: check the wiring and power")
         rows.append(res.position)
-    data = np.array(rows)
+    return np.array(rows)
+
+
+def _unsteady(data: np.ndarray, joints: list[int], settings: CalibrationSettings,
+              what: str) -> str | None:
+    """Why the window cannot be used (a joint moved, or reads noisily), or None."""
     spread = data.max(axis=0) - data.min(axis=0)
     noise = data.std(axis=0)
     for j in joints:
         name = f"{LEGS[j // 3]} {JOINTS[j % 3]}"
         if spread[j] > settings.max_motion:
-            raise CalibrationRefused(
-                f"{name} moved {spread[j] * 1000:.1f} mrad while sampling {what} (limit "
-                f"{settings.max_motion * 1000:.1f} mrad): hold the leg still and try again")
+            return (f"{name} moved {spread[j] * 1000:.1f} mrad while sampling {what} (limit "
+                    f"{settings.max_motion * 1000:.1f} mrad): hold the leg still and try again")
         if noise[j] > settings.max_noise:
-            raise CalibrationRefused(
-                f"{name} reads too noisily ({noise[j] * 1000:.2f} mrad) while sampling {what}: "
-                "check the encoder and its wiring")
+            return (f"{name} reads too noisily ({noise[j] * 1000:.2f} mrad) while sampling "
+                    f"{what}: check the encoder and its wiring")
+    return None
+
+
+def sample_raw(bus: ServoBus, operator: Operator, settings: CalibrationSettings,
+               what: str, joints: list[int]) -> np.ndarray:
+    """Mean raw angle of every servo over the sampling window (torque off), (12,).
+
+    Refuses if a servo does not answer, or a joint of ``joints`` moved or is noisy in
+    two windows in a row (one bad window can be a single late reply, which the
+    protocol cannot tell from a fresh one; a leg that is really moving moves in both)."""
+    data = _read_window(bus, operator, settings, what)
+    if _unsteady(data, joints, settings, what) is not None:
+        data = _read_window(bus, operator, settings, what)
+        problem = _unsteady(data, joints, settings, what)
+        if problem is not None:
+            raise CalibrationRefused(problem)
     return data.mean(axis=0)
 
 
