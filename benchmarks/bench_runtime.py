@@ -5,7 +5,8 @@ runtime's own CPU time per tick (thread CPU of a tick minus what the bus
 exchange itself costs). A 500 Hz loop needs two 1 Mbit/s channels and 1000 Hz
 four (bench_bus), so each rate runs on a robot description with that many.
 The machine's own timing noise is measured in the same run as a baseline: a
-loop at the same rate doing nothing but sleeping to absolute deadlines.
+loop at the same rate doing nothing but sleeping to absolute deadlines, in
+another process, over the same seconds as the run it is compared with.
 
 Usage: python benchmarks/bench_runtime.py [--seconds 20]
 """
@@ -14,6 +15,8 @@ from __future__ import annotations
 
 import argparse
 import copy
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -87,12 +90,18 @@ class EchoBus:
         self.timeout = 0.0
         self.q = np.zeros(12)
 
-    def cycle(self, position, velocity=0.0, kp=0.0, kd=0.0, torque=0.0):
+    def send(self, position, velocity=0.0, kp=0.0, kd=0.0, torque=0.0):
         from firmware_tools.bus.servobus import CycleResult
 
-        prev = self.q
+        self.reply = CycleResult(self.q, np.zeros(12), np.zeros(12), [], 0.0)
         self.q = np.array(position, dtype=float)
-        return CycleResult(prev, np.zeros(12), np.zeros(12), [], 0.0)
+
+    def collect(self, deadline=None):
+        return self.reply
+
+    def cycle(self, position, velocity=0.0, kp=0.0, kd=0.0, torque=0.0):
+        self.send(position, velocity, kp, kd, torque)
+        return self.collect()
 
     def read_positions(self):
         return self.cycle(self.q)
@@ -115,44 +124,58 @@ def echo_tick_cost(robot, gait, ticks: int = 4000) -> np.ndarray:
     rt = Runtime(gait, robot, Calibration.identity(robot), bus,
                  RuntimeSettings(rate=200, duration=ticks / 200), clock=lambda: clock["t"],
                  realtime=False)
-    orig = bus.cycle
+    orig = bus.send
 
     def timed(*a, **k):
         clock["t"] += 0.005
         return orig(*a, **k)
 
-    bus.cycle = timed
+    bus.send = timed
     rt.tick_stats = []
     rt.run()
     stats = np.array(rt.tick_stats)
     return stats[:, 1] - stats[:, 2]
 
 
+def start_baseline(rate: float, seconds: float) -> subprocess.Popen:
+    """The do-nothing loop at ``rate`` in another process, over the same seconds as the run:
+    the machine's own stalls, measured while they happen to the run."""
+    return subprocess.Popen([sys.executable, __file__, "--baseline", str(rate),
+                             "--seconds", str(seconds)], stdout=subprocess.PIPE, text=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--baseline", type=float, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.baseline:
+        print(baseline(args.baseline, args.seconds)[0])
+        return
     print(f"machine: {machine()}")
     print(f"{'rate':>6s} {'ch':>3s} {'achieved':>9s} {'overruns':>9s} {'baseline':>9s} "
-          f"{'p50 err':>8s} {'p99 err':>8s} {'own CPU/tick':>12s} {'p99 own':>8s} "
-          f"{'bus CPU/tick':>12s}  stop")
+          f"{'p50 err':>8s} {'p99 err':>8s} {'own CPU/tick':>12s} "
+          f"{'p99 own':>8s} {'missed':>7s}  stop")
     for rate in (200, 500, 1000):
-        base_over, _ = baseline(rate, min(args.seconds, 10.0))
+        base = start_baseline(rate, args.seconds + 0.5)
         summary, err, own, stats = run_rate(rate, args.seconds)
+        base_over = float(base.communicate()[0])
         over = summary.overruns / max(1, summary.ticks)
         print(f"{rate:6d} {CHANNELS[rate]:3d} {summary.achieved_rate:8.1f}Hz {over:9.3%} "
-              f"{base_over:9.3%} {np.percentile(np.abs(err), 50) * 1e6:6.0f}us "
+              f"{base_over:9.3%} "
+              f"{np.percentile(np.abs(err), 50) * 1e6:6.0f}us "
               f"{np.percentile(np.abs(err), 99) * 1e6:6.0f}us {np.median(own) * 1e6:10.0f}us "
-              f"{np.percentile(own, 99) * 1e6:6.0f}us {np.median(stats[:, 2]) * 1e6:10.0f}us  "
-              f"{summary.stop}")
+              f"{np.percentile(own, 99) * 1e6:6.0f}us "
+              f"{summary.missed_replies / max(1, 12 * summary.ticks):7.2%}  {summary.stop}")
     robot = robot_with(1)
     gait = load_gait(REPO_ROOT / "gaits" / "sprint.yaml", robot)
     own = echo_tick_cost(robot, gait)
     print(f"runtime's own work per tick with an echo bus (no emulator in the process): "
           f"p50 {np.median(own) * 1e6:.0f} us, p99 {np.percentile(own, 99) * 1e6:.0f} us")
-    print("overruns: ticks that ended past their deadline; baseline: the same loop doing "
-          "nothing (this machine's own stalls). own CPU: the runtime's work per tick, "
-          "bus exchange excluded (target < 150 us).")
+    print("overruns: ticks whose work ended past their deadline (a stall of many periods "
+          "counts once). baseline: a do-nothing loop at the same rate in another process over "
+          "the same seconds (this machine's own stalls). own CPU: the runtime's work per tick, bus "
+          "send excluded (target < 150 us). missed: replies not in by the next release.")
 
 
 if __name__ == "__main__":

@@ -7,9 +7,11 @@ Each tick of a fixed-rate loop (absolute deadlines, overruns counted):
    code the simulator runs, lift-offs gated on the other group being grounded);
 2. every joint's reference takes one step of the SPEC §3 motor model (``v_m``);
 3. the references go to the servos as position setpoints (with the reference
-   velocity, and kp / kd from the robot description), and their replies are the
-   feedback;
-4. touch-downs are decided on that feedback; then the safety supervisor checks.
+   velocity, and kp / kd from the robot description);
+4. the loop waits for the next release *by collecting the servos' replies*: the
+   reply window is the whole period and the loop's work never blocks on the bus;
+5. at the release, touch-downs are decided on that feedback, the safety supervisor
+   checks, and the next tick goes on from 1.
 
 Any fault, timeout, signal or exception ends in the same safe stop: damping
 (kp = 0, small kd) for a moment, then exit motor mode on every servo. A
@@ -170,8 +172,9 @@ class Runtime:
         self._waiting = np.zeros(4, dtype=int)
         self._ref_on_target = np.ones(4, dtype=bool)
         self._fresh = np.ones((4, 3), dtype=bool)
-        # Optional timing of every gait tick: (wall start, thread CPU of the tick, thread CPU
-        # inside the bus exchange, wall duration); benchmarks set it to a list.
+        # Optional timing of every gait tick's work (the wait for replies excluded): (wall
+        # start, thread CPU of the work, thread CPU of it inside the bus send, wall duration);
+        # benchmarks set it to a list.
         self.tick_stats: list[tuple[float, float, float, float]] | None = None
         self._bus_cpu = 0.0
         self._overrun_run = 0
@@ -212,8 +215,9 @@ class Runtime:
     def _outside(self, q: np.ndarray) -> np.ndarray:
         return np.maximum(np.maximum(self.q_min - q, q - self.q_max), 0.0)
 
-    def _send(self, ref: np.ndarray, prev: np.ndarray, kp: float, kd: float) -> CycleResult:
-        """Setpoints ``ref`` (model angles) to the servos; the feedback lands in ``_fb``.
+    def _send(self, ref: np.ndarray, prev: np.ndarray, kp: float, kd: float) -> None:
+        """Setpoints ``ref`` (model angles) to the servos; :meth:`_wait` collects the
+        replies into ``_fb``.
 
         A setpoint that would leave the joint limits (further out than the last one:
         the move to the start pose may begin outside them) is a fault."""
@@ -228,13 +232,11 @@ class Runtime:
         raw_v = self.cal.velocity_to_raw(vel).reshape(12)
         c0 = time.thread_time() if self.tick_stats is not None else 0.0
         try:
-            res = self.bus.cycle(raw, raw_v, kp, kd, 0.0)
+            self.bus.send(raw, raw_v, kp, kd, 0.0)
         except CodecRangeError as exc:
             raise SafetyFault(f"setpoint not encodable: {exc}") from None
         if self.tick_stats is not None:
             self._bus_cpu = time.thread_time() - c0
-        self._feedback(res)
-        return res
 
     def _feedback(self, res: CycleResult) -> None:
         got = np.isfinite(res.position)
@@ -276,16 +278,21 @@ class Runtime:
                 f"{abs(self._fb[leg, j] - target[leg, j]):.3f} rad)")
 
     def _wait(self, deadline: float) -> float:
-        """Sleep to the absolute deadline ``deadline`` (the next tick's release); returns the
-        release the next tick counts from.
+        """Collect the servos' replies to this tick's setpoints until the absolute deadline
+        ``deadline`` (the next tick's release), then sleep what is left of it; returns the
+        release the next tick counts from. A reply not in by then is missing this tick.
 
-        A tick that ends past its deadline is an overrun: counted, the next tick starts at
-        once, slots wholly missed are skipped (the grid stays: no catch-up burst), and an
-        unbroken streak of overruns is a fault."""
+        A tick whose work ends past its deadline is an overrun: counted, the replies that
+        have arrived are taken, the next tick starts at once, slots wholly missed are
+        skipped (the grid stays: no catch-up burst), and an unbroken streak of overruns
+        is a fault."""
         if not self.realtime:
+            self._feedback(self.bus.collect())
             return deadline
         now = self.clock()
-        if now > deadline:
+        late = now > deadline
+        self._feedback(self.bus.collect(time.perf_counter() + (deadline - now)))
+        if late:
             self.summary.overruns += 1
             self._overrun_run += 1
             if self._overrun_run >= self.s.overrun_streak:
@@ -373,10 +380,35 @@ class Runtime:
         stopping: str | None = None
         stop_since = 0.0
         settle = 0
+        t_sent = 0.0
+        events: list[EngineEvent] = []
         while True:
             self._check_signals()
             now = self.clock()
             cpu0 = time.thread_time() if self.tick_stats is not None else 0.0
+            if tick:
+                # 5. the last tick's touch-downs, on the replies collected while waiting
+                self._ref_on_target = np.all(ref == target, axis=1)
+                at_target = self._ref_on_target & np.all(np.abs(self._fb - target) < tol,
+                                                         axis=1)
+                events += engine.touch_down(at_target)
+                for ev in events:
+                    summ.events.append((tick, ev))
+                    if ev.kind != "advance":
+                        self.rec.event(t_sent, ev.describe())
+                self.rec.tick(tick, t_sent, ref, self._fb, engine.grounded, engine.k)
+                self._check_tracking(ref)
+                self._check_reach(ref, target, at_target)
+                summ.cycles = engine.cycles
+                if stopping is not None:
+                    down = engine.all_grounded() and bool(np.all(at_target))
+                    settle = settle + 1 if down else 0
+                    if settle >= max(1, int(s.settle_time * s.rate)):
+                        summ.stop = f"controlled stop ({stopping})"
+                        break
+                    if now - stop_since > s.stop_timeout:
+                        raise SafetyFault(f"four feet not down {s.stop_timeout:g} s after "
+                                          "the stop")
             if stopping is None:
                 if self._stop_requested is not None:
                     stopping = self._stop_requested
@@ -401,31 +433,12 @@ class Runtime:
             prev = ref
             ref = motor_step(ref, target, self.step)
             self._send(ref, prev, self.kp, self.kd)
+            t_sent = self.clock() - self._t0
             tick = summ.ticks = tick + 1
-            # 4. touch-downs on the feedback
-            self._ref_on_target = np.all(ref == target, axis=1)
-            at_target = self._ref_on_target & np.all(np.abs(self._fb - target) < tol, axis=1)
-            events += engine.touch_down(at_target)
-            t = self.clock() - self._t0
-            for ev in events:
-                summ.events.append((tick, ev))
-                if ev.kind != "advance":
-                    self.rec.event(t, ev.describe())
-            self.rec.tick(tick, t, ref, self._fb, engine.grounded, engine.k)
-            self._check_tracking(ref)
-            self._check_reach(ref, target, at_target)
-            summ.cycles = engine.cycles
             if self.tick_stats is not None:
                 self.tick_stats.append((now, time.thread_time() - cpu0, self._bus_cpu,
                                         self.clock() - now))
-            if stopping is not None:
-                down = engine.all_grounded() and bool(np.all(at_target))
-                settle = settle + 1 if down else 0
-                if settle >= max(1, int(s.settle_time * s.rate)):
-                    summ.stop = f"controlled stop ({stopping})"
-                    break
-                if now - stop_since > s.stop_timeout:
-                    raise SafetyFault(f"four feet not down {s.stop_timeout:g} s after the stop")
+            # 4. the replies come in while waiting for the next release
             deadline = self._wait(deadline + self.period)
 
     # ------------------------------------------------------------- stopping

@@ -6,6 +6,11 @@ environment variables) picks the adapter, so socketcan, pcan, slcan, gs_usb
 and the rest work unchanged. One *cycle* sends the 12 commands and collects
 the 12 replies within a timeout; a missing reply is reported per servo, never
 raised. Frames from unknown ids or of the wrong length are counted and ignored.
+
+A cycle is two halves, :meth:`ServoBus.send` and :meth:`ServoBus.collect`, so
+that a fixed-rate loop can wait for the replies *as* its sleep to the next
+tick (the reply window is the whole period, and the loop's own work never
+waits on the bus); :meth:`ServoBus.cycle` is both with the actuator's timeout.
 """
 
 from __future__ import annotations
@@ -129,8 +134,8 @@ class ServoBus:
         self.counters = BusCounters()
         self.timeout = actuator.reply_timeout
         self._index = {(ch, sid): i for i, (ch, sid) in enumerate(servo_map.joints)}
-        self._by_channel = {ch: [i for i, (c, _) in enumerate(servo_map.joints) if c == ch]
-                            for ch in servo_map.channels}
+        self._t0 = time.perf_counter()
+        self._pending: dict[str, set[int]] = {ch: set() for ch in buses}
 
     @classmethod
     def open(
@@ -201,21 +206,27 @@ class ServoBus:
             return None
         return joint
 
-    def _exchange(self, frames: Sequence[tuple[int, bytes]]) -> CycleResult:
-        """Send ``frames`` (joint index, data) and collect one reply per joint addressed."""
+    def _send_frames(self, frames: Sequence[tuple[int, bytes]]) -> None:
+        """Send ``frames`` (joint index, data); a reply from each joint addressed is due."""
         self._drain()
-        t0 = time.perf_counter()
-        pos = np.full(12, np.nan)
-        vel = np.full(12, np.nan)
-        tor = np.full(12, np.nan)
-        pending_by_ch: dict[str, set[int]] = {ch: set() for ch in self.buses}
+        self._t0 = time.perf_counter()
+        self._pending = {ch: set() for ch in self.buses}
         for joint, data in frames:
             ch, sid = self.map.joints[joint]
             self._send(ch, sid, data)
-            pending_by_ch[ch].add(joint)
-        deadline = t0 + self.timeout
+            self._pending[ch].add(joint)
+
+    def collect(self, deadline: float | None = None) -> CycleResult:
+        """The replies to the last :meth:`send`, waiting for them until ``deadline``
+        (``time.perf_counter()`` time; default: the actuator's reply timeout after the
+        send). A deadline already past takes only what has arrived."""
+        if deadline is None:
+            deadline = self._t0 + self.timeout
+        pos = np.full(12, np.nan)
+        vel = np.full(12, np.nan)
+        tor = np.full(12, np.nan)
         decode = self.codec.decode_reply
-        for ch, pending in pending_by_ch.items():
+        for ch, pending in self._pending.items():
             bus = self.buses[ch]
             while pending:
                 remaining = deadline - time.perf_counter()
@@ -228,20 +239,34 @@ class ServoBus:
                 rep = decode(msg.data)
                 pos[joint], vel[joint], tor[joint] = rep.position, rep.velocity, rep.torque
                 pending.discard(joint)
-        missing = sorted(j for p in pending_by_ch.values() for j in p)
-        return CycleResult(pos, vel, tor, missing, time.perf_counter() - t0)
+        missing = sorted(j for p in self._pending.values() for j in p)
+        self._pending = {ch: set() for ch in self.buses}  # what comes later is stale
+        return CycleResult(pos, vel, tor, missing, time.perf_counter() - self._t0)
+
+    def _exchange(self, frames: Sequence[tuple[int, bytes]]) -> CycleResult:
+        """Send ``frames`` and collect one reply per joint addressed, within the timeout."""
+        self._send_frames(frames)
+        return self.collect()
 
     # -------------------------------------------------------------- operations
-    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
-              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
-              torque: Iterable[float] | float = 0.0) -> CycleResult:
-        """One command to each of the 12 servos (raw servo units), and their replies."""
+    def send(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+             kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+             torque: Iterable[float] | float = 0.0) -> None:
+        """One command to each of the 12 servos (raw servo units); :meth:`collect` the
+        replies. Raises :class:`CodecRangeError` (sending nothing) if one does not encode."""
         cols = [np.broadcast_to(np.asarray(v, dtype=float), (12,))
                 for v in (position, velocity, kp, kd, torque)]
         enc = self.codec.encode_command
         frames = [(j, enc(float(cols[0][j]), float(cols[1][j]), float(cols[2][j]),
                           float(cols[3][j]), float(cols[4][j]))) for j in range(12)]
-        return self._exchange(frames)
+        self._send_frames(frames)
+
+    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+              torque: Iterable[float] | float = 0.0) -> CycleResult:
+        """One command to each of the 12 servos (raw servo units), and their replies."""
+        self.send(position, velocity, kp, kd, torque)
+        return self.collect()
 
     def read_positions(self) -> CycleResult:
         """Torque off (kp = kd = torque = 0): the servos go limp and report where they are."""

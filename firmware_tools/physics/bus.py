@@ -31,6 +31,7 @@ class PhysicsBus:
         self.motor_mode = np.zeros(12, dtype=bool)
         self.after_step = after_step
         self.ticks = 0
+        self._reply = self._state()
 
     def _state(self) -> CycleResult:
         q = self.d.qpos[self.pm.qpos_adr].copy()
@@ -47,12 +48,13 @@ class PhysicsBus:
         m.actuator_gainprm[self.pm.act_v, 0] = kd
         m.actuator_biasprm[self.pm.act_v, 2] = -kd
 
-    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
-              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
-              torque: Iterable[float] | float = 0.0) -> CycleResult:
+    def send(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+             kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+             torque: Iterable[float] | float = 0.0) -> None:
+        """Apply the 12 commands and run the physics one control period under them."""
         cols = [np.broadcast_to(np.asarray(v, dtype=float), (12,)) for v in
                 (position, velocity, kp, kd)]
-        res = self._state()
+        self._reply = self._state()
         self._gains(cols[2], cols[3])
         self.d.ctrl[self.pm.act_p] = cols[0]
         self.d.ctrl[self.pm.act_v] = cols[1]
@@ -63,7 +65,16 @@ class PhysicsBus:
             self.after_step()
         self.counters.sent += 12
         self.counters.received += 12
-        return res
+
+    def collect(self, deadline: float | None = None) -> CycleResult:
+        """The replies to the last :meth:`send` (the joint state as it arrived)."""
+        return self._reply
+
+    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+              torque: Iterable[float] | float = 0.0) -> CycleResult:
+        self.send(position, velocity, kp, kd, torque)
+        return self.collect()
 
     def read_positions(self) -> CycleResult:
         return self.cycle(self.d.qpos[self.pm.qpos_adr], 0.0, 0.0, 0.0)
