@@ -28,10 +28,17 @@ gaits: $(STAMP)
 	$(VENV)/bin/firmware-tools trot --event sprint --out gaits/trot-sprint.yaml
 	$(VENV)/bin/firmware-tools trot --event rotation --out gaits/trot-rotation.yaml
 
-# Remake the shipped optimised gaits exactly as the README says (CMA-ES, grounded fitness).
+# Remake the shipped optimised gaits exactly as the README says: CMA-ES, symmetric, on the
+# physics fitness (the grounded score confirmed by MuJoCo), 6 cycles per candidate from the
+# trot, then 20 cycles from there (about 5 minutes per event on 2 cores).
+SHIP = --fitness physics --symmetric --seed 0 --quiet
 shipped-gaits: $(STAMP)
-	$(VENV)/bin/firmware-tools optimise --event sprint --budget 150000 --seed 0 --out gaits/sprint.yaml
-	$(VENV)/bin/firmware-tools optimise --event rotation --budget 150000 --seed 0 --out gaits/rotation.yaml
+	@for e in sprint rotation; do \
+	  $(VENV)/bin/firmware-tools optimise --event $$e $(SHIP) --physics-cycles 6 --budget 3000 \
+	    --sigma0 0.005 --out gaits/stage1/$$e.yaml || exit 1; \
+	  $(VENV)/bin/firmware-tools optimise --event $$e $(SHIP) --physics-cycles 20 --budget 600 \
+	    --sigma0 0.003 --from gaits/stage1/$$e.yaml --out gaits/$$e.yaml || exit 1; \
+	done
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

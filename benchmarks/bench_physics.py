@@ -50,8 +50,9 @@ def main() -> None:
 
 
 def model_vs_physics() -> None:
-    """Model speed vs physics speed (20 cycles) for the shipped gaits, the trots, and the
-    best gait found with the report's fitness alone (CMA-ES, 50,000 evaluations, seed 0)."""
+    """Model speed vs physics speed (20 cycles) for the trots, the shipped gaits, and the
+    best gaits found with the model's fitnesses alone (report, grounded; CMA-ES, 50,000
+    evaluations, seed 0)."""
     from firmware_tools.cli.optimise import DEFAULT_SIGMA0
     from firmware_tools.gait import load_gait
     from firmware_tools.optimise import make_optimiser, optimise
@@ -61,22 +62,26 @@ def model_vs_physics() -> None:
 
     robot = load_robot()
     rows = []
-    for name in ("trot-sprint", "sprint", "trot-rotation", "rotation"):
-        rows.append((name, load_gait(REPO_ROOT / "gaits" / f"{name}.yaml", robot)))
     for event in ("sprint", "rotation"):
         start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
-        space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
-        opt = make_optimiser("cmaes", space, None, DEFAULT_SIGMA0["cmaes"], 0, 1, 0)
-        res = optimise(opt, start.rp, robot, event, "report", budget=50_000)
-        rows.append((f"{event}, report fitness", start.with_waypoints(res.best_waypoints)))
+        rows.append((f"trot-{event}", start))
+        rows.append((f"{event} (shipped)", load_gait(REPO_ROOT / "gaits" / f"{event}.yaml",
+                                                     robot)))
+        for fitness in ("report", "grounded"):
+            space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+            opt = make_optimiser("cmaes", space, None, DEFAULT_SIGMA0["cmaes"], 0, 1, 0)
+            res = optimise(opt, start.rp, robot, event, fitness, budget=50_000)
+            rows.append((f"{event}, {fitness} fitness alone",
+                         start.with_waypoints(res.best_waypoints)))
     print("\nmodel vs physics, 20 cycles at 200 Hz (speed: m/s sprint, rad/s rotation)")
-    print(f"{'gait':26s} {'model':>8s} {'physics':>8s} {'ratio':>6s} {'fell':>5s} "
-          f"{'roll':>6s} {'pitch':>6s} {'slip':>7s}")
+    print(f"{'gait':30s} {'model':>8s} {'physics':>8s} {'ratio':>6s} {'fell':>5s} "
+          f"{'cycle model/phys':>17s} {'roll':>6s} {'pitch':>6s} {'slip':>7s} {'yaw':>7s}")
     for name, gait in rows:
         r = physics_check(gait, robot, cycles=20)
-        print(f"{name:26s} {r.model_speed:8.3f} {r.speed:8.3f} {r.ratio:6.0%} "
-              f"{'yes' if r.fell else 'no':>5s} {np.degrees(r.max_roll):5.1f}° "
-              f"{np.degrees(r.max_pitch):5.1f}° {r.max_slip * 1000:5.0f}mm")
+        print(f"{name:30s} {r.model_speed:8.3f} {r.speed:8.3f} {r.ratio:6.0%} "
+              f"{'yes' if r.fell else 'no':>5s} {r.model_cycle_time:8.3f}/{r.cycle_time:.3f} s "
+              f"{np.degrees(r.max_roll):5.1f}° {np.degrees(r.max_pitch):5.1f}° "
+              f"{r.max_slip * 1000:5.0f}mm {np.degrees(r.yaw):6.0f}°")
 
 
 if __name__ == "__main__":

@@ -396,10 +396,10 @@ class Runtime:
                     summ.events.append((tick, ev))
                     if ev.kind != "advance":
                         self.rec.event(t_sent, ev.describe())
+                summ.cycles = engine.cycles
                 self.rec.tick(tick, t_sent, ref, self._fb, engine.grounded, engine.k)
                 self._check_tracking(ref)
                 self._check_reach(ref, target, at_target)
-                summ.cycles = engine.cycles
                 if stopping is not None:
                     down = engine.all_grounded() and bool(np.all(at_target))
                     settle = settle + 1 if down else 0

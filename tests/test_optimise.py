@@ -128,3 +128,39 @@ def test_starting_gait_for_another_robot_fails_with_one_line(tmp_path, trot_spri
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "robot.sha256" in lines[0] and "other.yaml" in lines[0]
     assert not (tmp_path / "x.yaml").exists()
+
+
+@pytest.mark.parametrize(("event", "symmetry"), [("sprint", "mirror"), ("rotation", "turn")])
+def test_symmetric_search_keeps_the_symmetry(tmp_path, robot, event, symmetry):
+    start = load_gait(REPO_ROOT / "gaits" / f"trot-{event}.yaml", robot)
+    space = SearchSpace.of(start.waypoints, robot.q_min_array, robot.q_max_array, symmetry)
+    assert space.start.shape == (2, *start.waypoints.shape[1:])
+    assert np.allclose(space.expand(space.start), start.waypoints, atol=1e-9)
+    out = tmp_path / "s.yaml"
+    res = cli("optimise", "--event", event, "--out", str(out), "--generations", "4",
+              "--population", "12", "--symmetric", "--quiet", "--sigma0", "0.05")
+    assert res.returncode == 0, res.stderr
+    w = load_gait(out, robot).waypoints
+    assert not np.allclose(w, start.waypoints, atol=1e-6)  # it moved, and kept the symmetry:
+    if symmetry == "mirror":  # FR mirrors FL, RR mirrors RL
+        pairs = ((1, 0), (3, 2))
+        flip = np.array([-1.0, 1.0, 1.0])
+    else:  # RR repeats FL, RL repeats FR
+        pairs = ((3, 0), (2, 1))
+        flip = np.ones(3)
+    for leg, src in pairs:
+        assert np.array_equal(w[leg], w[src] * flip)
+
+
+def test_symmetric_search_refuses_an_asymmetric_start(tmp_path, robot, trot_sprint):
+    w = trot_sprint.waypoints.copy()
+    w[3, 2, 1] += 0.01  # RR no longer mirrors RL
+    with pytest.raises(ValueError, match="RR"):
+        SearchSpace.of(w, robot.q_min_array, robot.q_max_array, "mirror")
+    bent = tmp_path / "bent.yaml"
+    trot_sprint.with_waypoints(w).save(bent)
+    res = cli("optimise", "--event", "sprint", "--from", str(bent), "--symmetric",
+              "--out", str(tmp_path / "o.yaml"), "--generations", "2")
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode != 0 and len(lines) == 1 and "not mirror-symmetric" in lines[0]
+    assert "RR" in lines[0] and not (tmp_path / "o.yaml").exists()

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
 
 from firmware_tools import kinematics  # noqa: E402
+from firmware_tools.gait import load_gait  # noqa: E402
 from firmware_tools.physics.check import physics_check  # noqa: E402
 from firmware_tools.physics.model import PhysicsModel  # noqa: E402
 
@@ -43,3 +46,26 @@ def test_physics_check_is_deterministic(robot, trot_rotation):
     a = physics_check(trot_rotation, robot, cycles=3).to_dict()
     b = physics_check(trot_rotation, robot, cycles=3).to_dict()
     assert a == b and a["yaw"] > 0
+
+
+def test_physics_fitness_is_the_model_speed_the_physics_confirms(robot, trot_rotation):
+    from firmware_tools.optimise.driver import PHYSICS_PENALTY_WEIGHT, scorer
+    from firmware_tools.physics.check import PHYSICS_RATIO
+    from firmware_tools.sim import simulate
+
+    w = trot_rotation.waypoints
+    score = scorer(trot_rotation.rp, robot, "rotation", "physics", workers=1,
+                   template=trot_rotation, physics_cycles=3)
+    got = score(np.stack([w, w]))
+    ev = simulate(trot_rotation, robot, fitness="grounded")
+    phys = physics_check(trot_rotation, robot, cycles=3)
+    want = (min(ev.speed, phys.speed / PHYSICS_RATIO)
+            - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score))
+    assert got[0] == got[1] == pytest.approx(want, abs=1e-12)
+    # A gait the model rates highly (valid, no penalty, 1.27 m/s) that falls in the physics:
+    # the grounded-fitness optimum shipped before the physics check. It scores -inf.
+    kinematic = load_gait(Path(__file__).parent / "data" / "kinematic-sprint.yaml", robot)
+    assert simulate(kinematic, robot, fitness="grounded").score > 1.0
+    fall = scorer(kinematic.rp, robot, "sprint", "physics", workers=1, template=kinematic,
+                  physics_cycles=6)
+    assert fall(kinematic.waypoints[None])[0] == -np.inf

@@ -1,4 +1,5 @@
-"""The shipped gaits: valid, zero penalty under the grounded fitness, faster than the trots."""
+"""The shipped gaits: valid, zero penalty under the grounded fitness, faster than the trots,
+and they pass the physics check (no fall over 20 cycles, at least 70 % of the model's speed)."""
 
 from __future__ import annotations
 
@@ -18,9 +19,25 @@ def test_shipped_gait_is_valid_penalty_free_and_faster_than_its_trot(robot, even
     assert gait.event == event and ev.valid and base.valid
     assert ev.penalty == 0.0 and ev.stability_penalty == 0.0 and ev.ground_penalty == 0.0
     assert ev.max_level <= robot.level_tol and ev.max_slip <= robot.slip_tol
-    assert ev.speed > 2.0 * base.speed  # "clearly faster": at least twice the trot
-    # made by `firmware-tools optimise` with the grounded fitness, as recorded
+    assert ev.speed > 1.5 * base.speed  # "clearly faster" in the model ...
+    # made by `firmware-tools optimise` with the grounded fitness (``physics`` is the grounded
+    # score less the model speed the physics does not confirm), as recorded
     prov = gait.provenance
-    assert prov["tool"] == "firmware-tools optimise" and prov["options"]["fitness"] == "grounded"
+    assert prov["tool"] == "firmware-tools optimise"
+    assert prov["options"]["fitness"] in ("grounded", "physics")
     assert prov["command"].startswith(f"firmware-tools optimise --event {event}")
     assert gait.evaluation["score"] == pytest.approx(ev.score, abs=1e-12)
+
+
+@pytest.mark.parametrize("event", ["sprint", "rotation"])
+def test_shipped_gait_passes_the_physics_check(robot, event):
+    pytest.importorskip("mujoco")
+    from firmware_tools.physics.check import PHYSICS_RATIO, physics_check
+
+    gait = load_gait(GAITS / f"{event}.yaml", robot)
+    res = physics_check(gait, robot, cycles=20)
+    assert not res.fell and res.cycles == 20, res.format()
+    assert res.ratio >= PHYSICS_RATIO, res.format()
+    assert res.to_dict() == gait.evaluation["physics"]  # what the file says it does
+    trot = physics_check(load_gait(GAITS / f"trot-{event}.yaml", robot), robot, cycles=20)
+    assert res.speed > 2.0 * trot.speed  # ... and at least twice the trot on the physics

@@ -44,8 +44,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    + ", ".join(f"{k} {v}" for k, v in DEFAULT_OPTIMISER.items()))
     p.add_argument("--fitness", choices=(*FITNESSES, "physics"), default="grounded",
                    help="grounded (default: SPEC §6b), report (§6 alone), or physics (the "
-                   "grounded score, capped at the speed measured on the MuJoCo model over 3 "
-                   "cycles / 0.7; a fall is -inf; some 37 candidates/s on 2 cores)")
+                   "model speed, capped at the speed measured on the MuJoCo model over "
+                   "--physics-cycles cycles / 0.7, less 10x the grounded penalty; a fall is "
+                   "-inf; some 37 candidates/s at 3 cycles on 2 cores)")
     p.add_argument("--population", type=int,
                    help="individuals per generation (GA default 90; CMA-ES default its own "
                    "4 + 3 ln n)")
@@ -64,6 +65,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--name", help="name of the written gait (default: the --out file's stem)")
     p.add_argument("--history", metavar="FILE.csv", help="default: OUT with .history.csv")
     p.add_argument("--plot", metavar="FILE.png", help="default: OUT with .history.png")
+    p.add_argument("--symmetric", action="store_true",
+                   help="keep the starting gait's symmetry and search half the legs: sprint, "
+                   "FR and RR mirror FL and RL (no yaw builds up); rotation, RR and RL repeat "
+                   "FL and FR (a turn in place)")
     p.add_argument("--physics-cycles", type=int, default=3,
                    help="--fitness physics: gait cycles per candidate (3)")
     p.add_argument("--log", metavar="FILE.rrd",
@@ -96,7 +101,7 @@ def _check(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from firmware_tools.optimise import make_optimiser, optimise
-    from firmware_tools.optimise.base import SearchSpace
+    from firmware_tools.optimise.base import SYMMETRY, SearchSpace
     from firmware_tools.optimise.history import write_figure7, write_history
     from firmware_tools.sim import simulate
 
@@ -107,7 +112,11 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     start_path = Path(args.start) if args.start else REPO_ROOT / "gaits" / f"trot-{args.event}.yaml"
     start = load_gait(start_path, robot)
-    space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
+    try:
+        space = SearchSpace.of(start.waypoints, robot.q_min_array, robot.q_max_array,
+                               SYMMETRY[args.event] if args.symmetric else None)
+    except ValueError as exc:
+        raise UserError(f"--symmetric: {start_path}: {exc}") from None
     try:
         opt = make_optimiser(args.optimiser, space, args.population, args.sigma0, args.seed,
                              args.tau, args.elite)
@@ -161,6 +170,8 @@ def run(args: argparse.Namespace) -> int:
         "options": {
             "event": args.event,
             "fitness": args.fitness,
+            "symmetric": args.symmetric,
+            "physics_cycles": args.physics_cycles if args.fitness == "physics" else None,
             "population": opt.population,
             "generations": generations,
             "budget": args.budget,

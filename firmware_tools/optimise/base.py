@@ -7,14 +7,57 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Symmetries a search may keep, by event: the legs searched, and how the others follow.
+#: ``mirror`` (sprint): FR is FL and RR is RL mirrored in the body's x-z plane (q1 negated),
+#: so each group's stride is the other's mirror image and no yaw builds up; ``turn``
+#: (rotation): RR is FL and RL is FR (a half turn about z), so the body turns in place.
+SYMMETRY = {"sprint": "mirror", "rotation": "turn"}
+_FREE = {None: (0, 1, 2, 3), "mirror": (0, 2), "turn": (0, 1)}
+_FOLLOW = {"mirror": ((1, 0, -1.0), (3, 2, -1.0)), "turn": ((3, 0, 1.0), (2, 1, 1.0))}
+
 
 @dataclass(frozen=True)
 class SearchSpace:
-    """Joint coordinates of the waypoints, within the joint limits; ``rp`` is never searched."""
+    """Joint coordinates of the waypoints, within the joint limits; ``rp`` is never searched.
 
-    start: np.ndarray  # (4, K, 3)
+    With a ``symmetry``, only the free legs' waypoints are searched (``start`` is
+    (2, K, 3)) and :meth:`expand` makes the whole gait; without, ``start`` is (4, K, 3)."""
+
+    start: np.ndarray  # (legs searched, K, 3)
     lower: np.ndarray  # broadcastable to start: the joint limits
     upper: np.ndarray
+    symmetry: str | None = None
+
+    @classmethod
+    def of(cls, waypoints: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+           symmetry: str | None = None) -> SearchSpace:
+        """The space around a gait's ``waypoints`` (4, K, 3); ValueError naming the leg if
+        the gait does not have the ``symmetry`` asked for."""
+        if symmetry not in _FREE:
+            raise ValueError(f"unknown symmetry {symmetry!r}")
+        space = cls(np.asarray(waypoints, dtype=float)[list(_FREE[symmetry])], lower, upper,
+                    symmetry)
+        full = space.expand(space.start)
+        from firmware_tools import LEGS
+
+        for leg in range(4):
+            if not np.allclose(full[leg], waypoints[leg], rtol=0, atol=1e-9):
+                raise ValueError(f"the starting gait is not {symmetry}-symmetric: {LEGS[leg]}'s "
+                                 "waypoints do not follow from the other legs'")
+        return space
+
+    def expand(self, params: np.ndarray) -> np.ndarray:
+        """Searched coordinates (..., legs searched, K, 3) -> waypoints (..., 4, K, 3)."""
+        if self.symmetry is None:
+            return params
+        free = _FREE[self.symmetry]
+        out = np.empty((*params.shape[:-3], 4, *params.shape[-2:]))
+        for i, leg in enumerate(free):
+            out[..., leg, :, :] = params[..., i, :, :]
+        for leg, src, q1_sign in _FOLLOW[self.symmetry]:
+            out[..., leg, :, :] = params[..., free.index(src), :, :]
+            out[..., leg, :, 0] *= q1_sign
+        return out
 
     def clip(self, w: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(w, self.lower), self.upper)

@@ -46,6 +46,7 @@ class OptimiseResult:
 
 
 Scorer = Callable[[np.ndarray], np.ndarray]
+PHYSICS_PENALTY_WEIGHT = 10.0  # the physics fitness counts the grounded penalty this often
 
 
 def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: str,
@@ -54,10 +55,12 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
     """Candidates (n, 4, K, 3) -> scores: the batched evaluator (``grounded``, ``report``)
     or the physics-checked grounded fitness (``physics``).
 
-    ``physics`` is ``min(grounded score, measured speed / PHYSICS_RATIO)``, ``-inf`` for a
-    fall: the model's score, but never more than what the physics shows the robot
-    really doing allows, so the optimum is a gait the robot can walk at (at least)
-    ``PHYSICS_RATIO`` of its model speed."""
+    ``physics`` is the model speed less the speed the physics does not confirm, less the
+    grounded penalty ``PHYSICS_PENALTY_WEIGHT`` times over: ``speed - max(0, speed -
+    measured speed / PHYSICS_RATIO) - 10 penalty``, ``-inf`` for a fall. It is never more
+    than what the physics shows the robot really doing allows, so the optimum is a gait
+    the robot can walk at (at least) ``PHYSICS_RATIO`` of its model speed; and a gait
+    to ship must have no penalty at all, so a penalty costs more than its speed gains."""
     if fitness != "physics":
         return lambda cands: evaluate_population(cands, rp, robot, event, fitness, workers).score
     if template is None:
@@ -68,13 +71,16 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
     n_workers = workers or default_workers()
 
     def score(cands: np.ndarray) -> np.ndarray:
-        model = evaluate_population(cands, rp, robot, event, "grounded", workers).score
+        ev = evaluate_population(cands, rp, robot, event, "grounded", workers)
+        model = ev.score
         todo = np.flatnonzero(np.isfinite(model))  # invalid in the model: no physics needed
         out = np.full(len(cands), -np.inf)
         res = physics_population([tmpl.with_waypoints(cands[i]) for i in todo], robot,
                                  cycles=physics_cycles, workers=n_workers)
         for i, r in zip(todo, res, strict=True):
-            out[i] = min(model[i], physics_score(r) / PHYSICS_RATIO)
+            speed = float(ev.speed[i])
+            unconfirmed = max(0.0, speed - physics_score(r) / PHYSICS_RATIO)
+            out[i] = speed - unconfirmed - PHYSICS_PENALTY_WEIGHT * (speed - model[i])
         return out
 
     return score
@@ -109,7 +115,8 @@ def _run(
     on_generation: Callable[[GenerationRecord], None] | None,
 ) -> OptimiseResult:
     t0 = time.perf_counter()
-    best_w = optimiser.space.start.copy()
+    space = optimiser.space
+    best_w = space.expand(space.start.copy())
     best = -math.inf
     evals = 0
     history: list[GenerationRecord] = []
@@ -117,12 +124,13 @@ def _run(
         cands = optimiser.ask()
         if budget is not None and evals + len(cands) > budget:
             break
-        scores = score(cands)
+        gaits = space.expand(cands)
+        scores = score(gaits)
         pop_scores = optimiser.tell(cands, scores)
         evals += len(cands)
         i = int(np.argmax(scores))
         if scores[i] > best:
-            best, best_w = float(scores[i]), cands[i].copy()
+            best, best_w = float(scores[i]), gaits[i].copy()
         finite = pop_scores[np.isfinite(pop_scores)]
         rec = GenerationRecord(
             generation=optimiser.generation,

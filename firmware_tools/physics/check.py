@@ -6,6 +6,10 @@ physics sees exactly the setpoint stream the robot would. Reported: distance alo
 the heading and lateral drift (sprint), yaw change (rotation), speed or yaw rate
 against the kinematic model's, body roll / pitch extremes, foot slip in stance,
 and whether the robot fell (body below half its start height, or tipped past 30°).
+Distance, yaw and speed are measured over the whole cycles asked for (the stop
+that follows, four feet down, is watched for a fall but not timed); the cycle
+time is reported beside the model's, since waiting for the servos' feedback at
+each waypoint makes the real cycle longer than the model's ideal motors do.
 """
 
 from __future__ import annotations
@@ -35,7 +39,9 @@ class PhysicsResult:
     gait: str
     event: str
     cycles: int
-    time: float  # s of gait
+    time: float  # s of gait over those cycles
+    cycle_time: float  # s, measured
+    model_cycle_time: float  # s, the kinematic model's
     distance: float  # m along the start heading
     drift: float  # m sideways
     yaw: float  # rad, counter-clockwise
@@ -55,7 +61,8 @@ class PhysicsResult:
     def format(self) -> str:
         unit = "m/s" if self.event == "sprint" else "rad/s"
         return (f"{self.gait}: {'FELL' if self.fell else 'standing'} after {self.cycles} cycles "
-                f"({self.time:.2f} s); distance {self.distance:+.3f} m, drift "
+                f"({self.time:.2f} s; cycle {self.cycle_time:.3f} s vs model "
+                f"{self.model_cycle_time:.3f}); distance {self.distance:+.3f} m, drift "
                 f"{self.drift:+.3f} m, yaw {math.degrees(self.yaw):+.1f}°; speed "
                 f"{self.speed:+.4f} {unit} vs model {self.model_speed:+.4f} ({self.ratio:.0%}); "
                 f"roll ≤ {math.degrees(self.max_roll):.1f}°, pitch ≤ "
@@ -74,11 +81,14 @@ def _rpy(quat: np.ndarray) -> tuple[float, float, float]:
 class _Observer:
     """A runtime recorder that watches the simulated body and feet (and forwards)."""
 
-    def __init__(self, pm: PhysicsModel, data: object, z0: float, inner: object = None) -> None:
+    def __init__(self, pm: PhysicsModel, data: object, z0: float, cycles: int,
+                 inner: object = None) -> None:
         self.pm, self.d, self.z0, self.inner = pm, data, z0, inner
+        self.cycles = cycles
         self.runtime: Runtime | None = None
-        self.start: tuple[float, float, float] | None = None
-        self.last = (0.0, 0.0, 0.0)
+        self.start: tuple[float, float, float, float] | None = None  # x, y, yaw, t
+        self.last = (0.0, 0.0, 0.0, 0.0)  # at the end of the last whole cycle asked for
+        self._frozen = False
         self.yaw_unwrapped = 0.0
         self.max_roll = self.max_pitch = self.max_slip = 0.0
         self.stance_start = np.full((4, 2), np.nan)
@@ -91,12 +101,14 @@ class _Observer:
         pos = d.xpos[self.pm.torso]
         roll, pitch, yaw = _rpy(d.xquat[self.pm.torso])
         if self.start is None:
-            self.start = (float(pos[0]), float(pos[1]), yaw)
+            self.start = (float(pos[0]), float(pos[1]), 0.0, t)
             self._prev_yaw = yaw
         dy = (yaw - self._prev_yaw + math.pi) % (2 * math.pi) - math.pi
         self.yaw_unwrapped += dy
         self._prev_yaw = yaw
-        self.last = (float(pos[0]), float(pos[1]), self.yaw_unwrapped)
+        if not self._frozen:  # up to the tick that completes the last cycle asked for
+            self.last = (float(pos[0]), float(pos[1]), self.yaw_unwrapped, t)
+            self._frozen = self.runtime is not None and self.runtime.summary.cycles >= self.cycles
         self.max_roll = max(self.max_roll, abs(roll))
         self.max_pitch = max(self.max_pitch, abs(pitch))
         feet = d.site_xpos[self.pm.foot_sites][:, :2]
@@ -148,7 +160,7 @@ def physics_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     pm = PhysicsModel(robot)
     d, z0 = start_state(pm, gait)
     bus = PhysicsBus(pm, d, rate)
-    obs = _Observer(pm, d, z0, recorder)
+    obs = _Observer(pm, d, z0, cycles, recorder)
     settings = RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
                                missed_ticks=10**6, overrun_streak=10**9)
     rt = Runtime(gait, robot, Calibration.identity(robot), bus, settings, obs,
@@ -156,16 +168,18 @@ def physics_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     obs.runtime = rt
     summary = rt.run()
     model = simulate(gait, robot)
-    x0, y0, _ = obs.start or (0.0, 0.0, 0.0)
-    x1, y1, yaw = obs.last
-    t = max(summary.gait_time, 1e-9)
+    x0, y0, _, t0 = obs.start or (0.0, 0.0, 0.0, 0.0)
+    x1, y1, yaw, t1 = obs.last
+    t = max(t1 - t0, 1e-9)
+    n = min(summary.cycles, cycles)
     speed = (x1 - x0) / t if gait.event == "sprint" else yaw / t
     model_speed = model.speed if model.valid else math.nan
     reason = obs.reason
     if reason is None and summary.exit_code != 0:
         reason = summary.stop
     return PhysicsResult(
-        gait.name, gait.event, summary.cycles, summary.gait_time, x1 - x0, y1 - y0, yaw, speed,
+        gait.name, gait.event, n, t, t / n if n else math.nan,
+        model.cycle_time if model.valid else math.nan, x1 - x0, y1 - y0, yaw, speed,
         model_speed, speed / model_speed if model_speed else math.nan, obs.max_roll,
         obs.max_pitch, obs.max_slip, obs.fell, reason)
 

@@ -83,7 +83,8 @@ def mjcf(robot: RobotDescription, kp: float | None = None, kd: float | None = No
                         f'ctrllimited="false"/>')
     return f'''<mujoco model="firmware_tools {robot.name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{_f(timestep)}" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <option timestep="{_f(timestep)}" integrator="implicitfast" gravity="0 0 -9.81"
+          cone="elliptic" impratio="100"/>
   <default><joint damping="0.0" armature="0.0001"/></default>
   <worldbody>
     <geom name="floor" type="plane" size="5 5 0.1" friction="{_f(friction)} 0.005 0.0001"
