@@ -51,7 +51,9 @@ def test_installs_and_lists(setup):
     res = cli("upload", "gaits/sprint.yaml", "--calibration", str(cal), "--store", str(store))
     assert res.returncode == 0
     res = cli("upload", "--list", "--store", str(store))
-    assert "trot-sprint" in res.stdout and "sprint " in res.stdout and "+1.2721" in res.stdout
+    score = gait_data("sprint")["evaluation"]["score"]
+    assert "trot-sprint" in res.stdout and "sprint " in res.stdout
+    assert f"{score:+.4f}" in res.stdout.splitlines()[0]  # sprint's own line, with its score
     assert (store / "sprint.yaml").read_bytes() == (REPO_ROOT / "gaits/sprint.yaml").read_bytes()
 
 
