@@ -6,7 +6,7 @@ exchange itself costs). A 500 Hz loop needs two 1 Mbit/s channels and 1000 Hz
 four (bench_bus), so each rate runs on a robot description with that many.
 The machine's own timing noise is measured in the same run as a baseline: a
 loop at the same rate doing nothing but sleeping to absolute deadlines, in
-another process, over the same seconds as the run it is compared with.
+another process, alongside the run it is compared with.
 
 Usage: python benchmarks/bench_runtime.py [--seconds 20]
 """

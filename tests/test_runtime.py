@@ -178,6 +178,27 @@ def test_dead_servo_mid_stride_is_a_safe_stop(tmp_path, robot, trot_sprint):
     assert texts[-1].startswith("run ended: safe stop")
 
 
+def test_the_reply_window_is_the_whole_period(robot, trot_sprint):
+    """At 100 Hz a servo answering 6 ms after each command is past the bus's 4 ms reply
+    timeout, but inside the loop's period: the runtime collects replies until the next
+    release, so the run goes on (a fixed 4 ms timeout would miss 20 in a row: a fault)."""
+    assert robot.actuator.reply_timeout < 0.006 < 0.01
+    state = {}
+
+    def act(tick):
+        if tick == 3:
+            state["emu"].inject(4, "late", delay=0.006)
+        elif tick == 60:
+            state["emu"].inject(4, None)
+
+    hook = Hook(at=3, action=act)
+    hook.bind = lambda emu, rt: state.update(emu=emu)
+    summary, exits, motor = run_on_emulator(robot, trot_sprint,
+                                            RuntimeSettings(rate=100.0, cycles=3), hook)
+    assert summary.exit_code == EXIT_OK, summary.stop
+    assert summary.ticks > 60 and all(exits) and not any(motor)
+
+
 def test_tracking_error_is_a_safe_stop(tmp_path, robot, trot_sprint):
     hook = Hook(at=20)
     hook.bind = lambda emu, rt: setattr(hook, "action", lambda tick: emu.inject(0, "stuck"))

@@ -46,7 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="grounded (default: SPEC §6b), report (§6 alone), or physics (the "
                    "model speed, capped at the speed measured on the MuJoCo model over "
                    "--physics-cycles cycles / 0.7, less 10x the grounded penalty; a fall is "
-                   "-inf; some 37 candidates/s at 3 cycles on 2 cores)")
+                   "-inf; some 29 candidates/s at 3 cycles on 2 cores)")
     p.add_argument("--population", type=int,
                    help="individuals per generation (GA default 90; CMA-ES default its own "
                    "4 + 3 ln n)")

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from firmware_tools import LEGS
+
 #: Symmetries a search may keep, by event: the legs searched, and how the others follow.
 #: ``mirror`` (sprint): FR is FL and RR is RL mirrored in the body's x-z plane (q1 negated),
 #: so each group's stride is the other's mirror image and no yaw builds up; ``turn``
@@ -38,8 +40,6 @@ class SearchSpace:
         space = cls(np.asarray(waypoints, dtype=float)[list(_FREE[symmetry])], lower, upper,
                     symmetry)
         full = space.expand(space.start)
-        from firmware_tools import LEGS
-
         for leg in range(4):
             if not np.allclose(full[leg], waypoints[leg], rtol=0, atol=1e-9):
                 raise ValueError(f"the starting gait is not {symmetry}-symmetric: {LEGS[leg]}'s "
