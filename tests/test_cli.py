@@ -79,3 +79,17 @@ def test_trot_script_rebuilds_the_shipped_trots(tmp_path):
         made = yaml.safe_load(out.read_text())
         shipped = yaml.safe_load((REPO_ROOT / "gaits" / f"trot-{event}.yaml").read_text())
         assert made["legs"] == shipped["legs"] and made["rp"] == shipped["rp"]
+
+
+def test_demo_runs_the_whole_chain(tmp_path):
+    out = tmp_path / "demo"
+    res = cli("demo", "--out", str(out), "--cycles", "2")
+    assert res.returncode == 0, res.stderr
+    text = res.stdout
+    assert text.count("standing after 20 cycles") == 2  # the physics check of both gaits
+    assert "signs all recovered" in text
+    assert text.count("controlled stop (completed 2 cycles)") == 2, text
+    for name in ("calibration.yaml", "calibrate.log", "store/index.yaml",
+                 "store/sprint.yaml", "store/rotation.yaml", "sprint.rrd", "sprint.log",
+                 "rotation.rrd", "rotation.log"):
+        assert (out / name).stat().st_size > 0, name

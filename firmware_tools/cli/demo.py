@@ -1,9 +1,9 @@
 """``firmware-tools demo`` (what ``make demo`` runs): the whole chain on the virtual bus.
 
-Evaluate the shipped gaits; on the emulated robot (a seeded hidden mounting),
-calibrate with the emulated operator; upload the shipped sprint and rotation;
-run each for a few cycles with a rerun log and a CAN trace; say where everything
-went and how to replay it.
+Evaluate the shipped gaits, and play the sprint and rotation on the physics; on
+the emulated robot (a seeded hidden mounting), calibrate with the emulated
+operator; upload the shipped sprint and rotation; run each for a few cycles with
+a rerun log and a CAN trace; say where everything went and how to replay it.
 """
 
 from __future__ import annotations
@@ -58,6 +58,14 @@ def run(args: argparse.Namespace) -> int:
         path = REPO_ROOT / "gaits" / f"{name}.yaml"
         if path.exists():
             print(format_evaluation(simulate(load_gait(path, robot), robot), name))
+
+    _section("1b. the shipped sprint and rotation on the physics (MuJoCo, the check's 20 "
+             "cycles, the runtime's own setpoints)")
+    from firmware_tools.physics.check import physics_check
+
+    for name in ("sprint", "rotation"):
+        print(physics_check(load_gait(REPO_ROOT / "gaits" / f"{name}.yaml", robot), robot,
+                            cycles=20).format())
 
     truth = random_mounting(np.random.default_rng(args.emulator_seed), robot)
     from hil.emulator import EmulatedRobot
