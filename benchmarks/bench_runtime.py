@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 from _common import machine
 
-from firmware_tools.bus.servobus import ServoBus
+from firmware_tools.bus.servobus import BusCounters, CycleResult, ServoBus, Servos
 from firmware_tools.calibration_file import random_mounting
 from firmware_tools.gait import load_gait
 from firmware_tools.robot import DEFAULT_ROBOT_PATH, REPO_ROOT, robot_from_dict
@@ -79,29 +79,21 @@ def run_rate(rate: int, seconds: float):
     return summary, period_err, own, stats
 
 
-class EchoBus:
+class EchoBus(Servos):
     """A bus whose servos are exactly where they were told to be, answering at once: the
     runtime's own cost per tick with nothing else in the process."""
 
     def __init__(self, robot):
-        from firmware_tools.bus.servobus import BusCounters
-
         self.map, self.actuator, self.counters = robot.servo_map, robot.actuator, BusCounters()
         self.timeout = 0.0
         self.q = np.zeros(12)
 
     def send(self, position, velocity=0.0, kp=0.0, kd=0.0, torque=0.0):
-        from firmware_tools.bus.servobus import CycleResult
-
         self.reply = CycleResult(self.q, np.zeros(12), np.zeros(12), [], 0.0)
         self.q = np.array(position, dtype=float)
 
     def collect(self, deadline=None):
         return self.reply
-
-    def cycle(self, position, velocity=0.0, kp=0.0, kd=0.0, torque=0.0):
-        self.send(position, velocity, kp, kd, torque)
-        return self.collect()
 
     def read_positions(self):
         return self.cycle(self.q)
@@ -110,9 +102,6 @@ class EchoBus:
         return self.cycle(self.q)
 
     exit_motor_mode = enter_motor_mode
-
-    def describe_missing(self, missing):
-        return ""
 
 
 def echo_tick_cost(robot, gait, ticks: int = 4000) -> np.ndarray:

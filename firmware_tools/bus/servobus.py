@@ -16,6 +16,7 @@ waits on the bus); :meth:`ServoBus.cycle` is both with the actuator's timeout.
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -116,7 +117,47 @@ class CanTrace:
             self._writer = None
 
 
-class ServoBus:
+class Servos(ABC):
+    """What the runtime and the tools drive: 12 servos that take one command each and
+    reply. Transports (CAN here, MuJoCo in ``physics/bus.py``) give :meth:`send`,
+    :meth:`collect` and the mode frames; a cycle is always send then collect."""
+
+    map: ServoMap
+
+    @abstractmethod
+    def send(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+             kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+             torque: Iterable[float] | float = 0.0) -> None:
+        """One command to each of the 12 servos (raw servo units)."""
+
+    @abstractmethod
+    def collect(self, deadline: float | None = None) -> CycleResult:
+        """The replies to the last :meth:`send`."""
+
+    @abstractmethod
+    def read_positions(self) -> CycleResult: ...
+
+    @abstractmethod
+    def enter_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult: ...
+
+    @abstractmethod
+    def exit_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult: ...
+
+    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
+              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
+              torque: Iterable[float] | float = 0.0) -> CycleResult:
+        """One command to each of the 12 servos (raw servo units), and their replies."""
+        self.send(position, velocity, kp, kd, torque)
+        return self.collect()
+
+    def describe_missing(self, missing: Iterable[int]) -> str:
+        return ", ".join(self.map.describe(j) for j in missing)
+
+    def load(self) -> list[ChannelLoad]:
+        return bus_load(self.map)
+
+
+class ServoBus(Servos):
     """The 12 servos of a robot, whatever the channels they sit on."""
 
     def __init__(
@@ -261,13 +302,6 @@ class ServoBus:
                           float(cols[3][j]), float(cols[4][j]))) for j in range(12)]
         self._send_frames(frames)
 
-    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
-              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
-              torque: Iterable[float] | float = 0.0) -> CycleResult:
-        """One command to each of the 12 servos (raw servo units), and their replies."""
-        self.send(position, velocity, kp, kd, torque)
-        return self.collect()
-
     def read_positions(self) -> CycleResult:
         """Torque off (kp = kd = torque = 0): the servos go limp and report where they are."""
         return self.cycle(0.0)
@@ -280,12 +314,6 @@ class ServoBus:
 
     def set_zero(self, joints: Iterable[int] = range(12)) -> CycleResult:
         return self._exchange([(j, SET_ZERO) for j in joints])
-
-    def describe_missing(self, missing: Iterable[int]) -> str:
-        return ", ".join(self.map.describe(j) for j in missing)
-
-    def load(self) -> list[ChannelLoad]:
-        return bus_load(self.map)
 
     def close(self) -> None:
         for bus in self.buses.values():

@@ -12,11 +12,11 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from firmware_tools.bus.servobus import BusCounters, ChannelLoad, CycleResult, bus_load
+from firmware_tools.bus.servobus import BusCounters, CycleResult, Servos
 from firmware_tools.physics.model import PhysicsModel
 
 
-class PhysicsBus:
+class PhysicsBus(Servos):
     def __init__(self, pm: PhysicsModel, data: object, rate: float,
                  after_step: Callable[[], None] | None = None) -> None:
         self.pm = pm
@@ -70,12 +70,6 @@ class PhysicsBus:
         """The replies to the last :meth:`send` (the joint state as it arrived)."""
         return self._reply
 
-    def cycle(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
-              kp: Iterable[float] | float = 0.0, kd: Iterable[float] | float = 0.0,
-              torque: Iterable[float] | float = 0.0) -> CycleResult:
-        self.send(position, velocity, kp, kd, torque)
-        return self.collect()
-
     def read_positions(self) -> CycleResult:
         return self.cycle(self.d.qpos[self.pm.qpos_adr], 0.0, 0.0, 0.0)
 
@@ -88,12 +82,6 @@ class PhysicsBus:
 
     def exit_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult:
         return self._mode(joints, False)
-
-    def describe_missing(self, missing: Iterable[int]) -> str:
-        return ", ".join(self.map.describe(j) for j in missing)
-
-    def load(self) -> list[ChannelLoad]:
-        return bus_load(self.map)
 
     def close(self) -> None:
         pass
