@@ -31,7 +31,7 @@ import numpy as np
 
 from firmware_tools import JOINTS, LEGS, kinematics
 from firmware_tools.bus.mit import CodecRangeError
-from firmware_tools.bus.servobus import CycleResult, ServoBus, bus_load
+from firmware_tools.bus.servobus import CycleResult, Servos, bus_load
 from firmware_tools.calibration_file import Calibration
 from firmware_tools.engine import EngineEvent, GaitEngine
 from firmware_tools.errors import UserError
@@ -144,7 +144,7 @@ class Runtime:
     """One run of one gait on the servos (see the module docstring)."""
 
     def __init__(self, gait: GaitTable, robot: RobotDescription, calibration: Calibration,
-                 bus: ServoBus, settings: RuntimeSettings | None = None,
+                 bus: Servos, settings: RuntimeSettings | None = None,
                  recorder: Recorder | None = None,
                  clock: Callable[[], float] = time.perf_counter,
                  realtime: bool = True) -> None:
@@ -386,11 +386,13 @@ class Runtime:
             self._check_signals()
             now = self.clock()
             cpu0 = time.thread_time() if self.tick_stats is not None else 0.0
+            # Reached: the reference on its waypoint and the servos' replies (collected
+            # while waiting for this release) within tol of it. Touch-downs, the supervisor
+            # and the engine's advance all go on this one mask.
+            self._ref_on_target = np.all(ref == target, axis=1)
+            at_target = self._ref_on_target & np.all(np.abs(self._fb - target) < tol, axis=1)
             if tick:
-                # 5. the last tick's touch-downs, on the replies collected while waiting
-                self._ref_on_target = np.all(ref == target, axis=1)
-                at_target = self._ref_on_target & np.all(np.abs(self._fb - target) < tol,
-                                                         axis=1)
+                # 5. the last tick's touch-downs
                 events += engine.touch_down(at_target)
                 for ev in events:
                     summ.events.append((tick, ev))
@@ -420,10 +422,8 @@ class Runtime:
                     stop_since = now
                     self.rec.event(now - self._t0, f"stopping: {stopping}; four feet down")
             # 1-2. the engine, on reference + feedback
-            at_target = np.all(ref == target, axis=1) & np.all(np.abs(self._fb - target) < tol,
-                                                                 axis=1)
             if stopping is not None:
-                at_target &= ~engine.grounded  # grounded legs hold; swinging legs land
+                at_target = at_target & ~engine.grounded  # grounded legs hold; swinging land
             events = engine.advance(at_target)
             moved = engine.moved()
             if moved.any():
