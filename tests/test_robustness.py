@@ -58,10 +58,10 @@ def test_command_latency_and_gain_scale_reach_the_physics(robot):
     bus = PhysicsBus(pm, pm.data(), 200.0, kp_scale=0.5, latency=1)
     bus.enter_motor_mode()
     bus.send(np.full(12, 0.3), 0.0, 20.0, 0.5)  # on its way: nothing applied yet
-    assert np.all(pm.model.actuator_gainprm[pm.act_p, 0] == 0.0)
+    assert np.all(pm.model.actuator_biasprm[pm.act, 1] == 0.0)
     bus.send(np.full(12, 0.1), 0.0, 20.0, 0.5)  # the first command arrives
-    np.testing.assert_array_equal(pm.model.actuator_gainprm[pm.act_p, 0], 10.0)  # 20 x 0.5
-    np.testing.assert_array_equal(bus.d.ctrl[pm.act_p], 0.3)
+    np.testing.assert_array_equal(pm.model.actuator_biasprm[pm.act, 1], -10.0)  # 20 x 0.5
+    np.testing.assert_allclose(bus.d.ctrl[pm.act], 10.0 * 0.3, rtol=1e-12)  # kp q*
 
 
 def test_nominal_perturbation_is_the_plain_check(robot, trot_sprint):

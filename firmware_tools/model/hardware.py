@@ -23,6 +23,16 @@ that gait tables record. Sections of the robot YAML::
       damping_kd: 1.0                        # safe stop: kp = 0, this kd
       reply_timeout: 0.004                   # s, to collect a cycle's replies
       watchdog: 0.25                         # s of silence after which the servos go limp
+      # the physical servo (the MuJoCo plant, physics/plant.py; defaults: Dynamixel XL430-W250)
+      stall_torque: 1.4                      # N·m at zero speed
+      no_load_speed: 5.97                    # rad/s at zero torque (the torque-speed line)
+      torque_limit: 1.4                      # N·m, |kp term + kd term| together
+      armature: 0.003                        # kg·m², reflected rotor inertia
+      friction: 0.03                         # N·m, Coulomb joint friction
+      damping: 0.02                          # N·m·s/rad, viscous joint friction
+      command_latency: 0                     # ticks from a command's send to its effect
+      reply_latency: 0                       # ticks the reply's joint state is old
+      encoder_noise: 0.00044                 # rad, std of the reported position
 """
 
 from __future__ import annotations
@@ -31,6 +41,8 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from firmware_tools import JOINTS, LEGS
 from firmware_tools.io.schema import Reader
@@ -52,7 +64,23 @@ ACTUATOR_BOUNDS: dict[str, tuple[float, float, str]] = {
     "damping_kd": (0.0, 1000.0, "N·m·s/rad"),
     "reply_timeout": (0.0, 1.0, "s"),
     "watchdog": (0.0, 10.0, "s"),
+    # The physical servo (physics/plant.py): a torque-speed line, one torque limit for the
+    # whole law, reflected inertia, joint friction, latencies, encoder noise.
+    "stall_torque": (0.0, 1000.0, "N·m"),
+    "no_load_speed": (0.0, 1000.0, "rad/s"),
+    "torque_limit": (0.0, 1000.0, "N·m"),
+    "armature": (0.0, 1.0, "kg·m²"),
+    "friction": (0.0, 100.0, "N·m"),
+    "damping": (0.0, 100.0, "N·m·s/rad"),
+    "command_latency": (0, 100, "ticks"),
+    "reply_latency": (0, 100, "ticks"),
+    "encoder_noise": (0.0, 0.1, "rad"),
 }
+#: Fields of the physical servo that must be > 0 (the others may be 0).
+_POSITIVE = ("stall_torque", "no_load_speed", "torque_limit")
+_TICKS = ("command_latency", "reply_latency")
+PHYSICAL_FIELDS = ("stall_torque", "no_load_speed", "torque_limit", "armature", "friction",
+                   "damping", "command_latency", "reply_latency", "encoder_noise")
 
 
 @dataclass(frozen=True)
@@ -109,6 +137,30 @@ class ActuatorModel:
     # MIT servos set it in their own setup menu (CAN_TIMEOUT, in 25 µs loop cycles: the
     # firmware default 1000 = 25 ms); the emulated ones in hil/ use 0.25 s.
     watchdog: float = 0.25
+    # The physical servo, as the MuJoCo plant applies it (physics/plant.py). Defaults: the
+    # Dynamixel XL430-W250 at 11.1 V (ROBOTIS e-manual: 57 g, stall 1.4 N·m, no load 57 rpm
+    # = 5.97 rad/s, 258.5:1), the figures and their sources are in data/robot.yaml. The
+    # MIT ranges above stay what a frame can carry; these are what the servo can do.
+    stall_torque: float = 1.4  # N·m at zero speed: the torque-speed line's foot
+    no_load_speed: float = 5.97  # rad/s where the line reaches zero torque
+    torque_limit: float = 1.4  # N·m: |kp (q* - q) + kd (dq* - dq)| never exceeds it
+    armature: float = 0.003  # kg·m²: the rotor's inertia through the gears (N² J_rotor)
+    friction: float = 0.03  # N·m: Coulomb friction of the gear train (MuJoCo frictionloss)
+    damping: float = 0.02  # N·m·s/rad: viscous friction (the back-EMF is in the line)
+    command_latency: int = 0  # ticks from a command's send to the servo acting on it
+    reply_latency: int = 0  # ticks the joint state in a reply is old
+    encoder_noise: float = 0.00044  # rad, std of the reported position (12 bits: 2π/4096/√12)
+
+    def available_torque(self, speed: Any) -> tuple[Any, Any]:
+        """(lowest, highest) torque the servo can give at joint ``speed`` (rad/s, scalar or
+        array): a DC motor's line ``stall (1 - w / w0)`` in the direction of motion and
+        ``stall (1 + w / w0)`` against it, each capped by the torque limit. Why a line: at a
+        fixed supply voltage the back-EMF eats into the current as the motor speeds up."""
+        w = np.asarray(speed, dtype=float) / self.no_load_speed
+        lim = self.torque_limit
+        hi = np.clip(self.stall_torque * (1.0 - w), -lim, lim)
+        lo = np.clip(-self.stall_torque * (1.0 + w), -lim, lim)
+        return lo, hi
 
 
 @dataclass(frozen=True)
@@ -199,7 +251,8 @@ def actuator_from_dict(data: Any, path: str | Path | None) -> ActuatorModel:
     r = Reader(path)
     sec = r.mapping(data, "actuator")
     r.only_keys(sec, ("model", "position", "velocity", "kp", "kd", "torque", "run_kp",
-                      "run_kd", "damping_kd", "reply_timeout", "watchdog"), "actuator")
+                      "run_kd", "damping_kd", "reply_timeout", "watchdog", *PHYSICAL_FIELDS),
+                "actuator")
     model_name = r.string(sec.get("model", "mit"), "actuator.model")
     if model_name not in ACTUATOR_RANGES:
         raise r.fail("actuator.model", f"unknown actuator model {model_name!r} (known: "
@@ -219,6 +272,16 @@ def actuator_from_dict(data: Any, path: str | Path | None) -> ActuatorModel:
             b_lo, b_hi, unit = ACTUATOR_BOUNDS[k]
             scalars[k] = r.number(sec[k], f"actuator.{k}", non_negative=True, lo=b_lo,
                                   hi=b_hi, unit=unit)
+    for k in PHYSICAL_FIELDS:
+        if k not in sec:
+            continue
+        b_lo, b_hi, unit = ACTUATOR_BOUNDS[k]
+        where = f"actuator.{k}"
+        if k in _TICKS:
+            scalars[k] = r.integer(sec[k], where, int(b_lo), int(b_hi))
+        else:
+            scalars[k] = r.number(sec[k], where, positive=k in _POSITIVE, non_negative=True,
+                                  lo=b_lo, hi=b_hi, unit=unit)
     model = ActuatorModel(replace(base, **ranges), **scalars, model=model_name)
     for name, value in (("run_kp", model.run_kp), ("run_kd", model.run_kd),
                         ("damping_kd", model.damping_kd)):

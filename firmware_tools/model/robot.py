@@ -62,7 +62,36 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "dt": (1e-4, 0.1, "s"), "t_max": (0.0, 60.0, "s"),
 }
 # Hardware sections (firmware_tools.model.hardware), kept as given and read on demand.
-_OPEN_SECTIONS = ("servos", "actuator", "runtime", "randomise")
+_OPEN_SECTIONS = ("servos", "actuator", "runtime", "randomise", "links")
+#: The links of a leg the ``links:`` section may weigh, with the geometry field of their
+#: length (the foot has none: its mass sits at the foot sphere's centre).
+LINKS: dict[str, str | None] = {"coxa": "l1", "femur": "l2", "tibia": "l3", "foot": None}
+#: Heaviest link accepted (kg): more is a typo (grams for kilograms).
+MAX_LINK_MASS = 10.0
+
+
+@dataclass(frozen=True)
+class LinkMass:
+    """One link's own mass (kg) and where its centre sits along it (m from its joint)."""
+
+    mass: float = 0.0
+    com: float = 0.0
+
+
+@dataclass(frozen=True)
+class LinkMasses:
+    """The links' own masses (``links:`` section), per leg the same. Only the MuJoCo
+    physics uses them: the kinematic model's CoG (SPEC §3) keeps its point masses at the
+    motors, so the robot hash and every gait stay as they are (docs/DECISIONS.md)."""
+
+    coxa: LinkMass = LinkMass()
+    femur: LinkMass = LinkMass()
+    tibia: LinkMass = LinkMass()
+    foot: LinkMass = LinkMass()
+
+    @property
+    def per_leg(self) -> float:
+        return self.coxa.mass + self.femur.mass + self.tibia.mass + self.foot.mass
 
 
 @dataclass(frozen=True)
@@ -165,6 +194,11 @@ class RobotDescription:
         return actuator_from_dict(self.extra.get("actuator", {}), self.source)
 
     @cached_property
+    def links(self) -> LinkMasses:
+        """The links' own masses for the physics (default: massless links)."""
+        return links_from_dict(self.extra.get("links", {}), self.source, self)
+
+    @cached_property
     def sha256(self) -> str:
         """sha256 of the canonical form as compact sorted JSON: stable across formatting."""
         text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
@@ -220,7 +254,32 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> RobotDescripti
     robot = RobotDescription(**values, extra=extra, source=Path(path) if path else None)
     robot.servo_map  # noqa: B018 - validate the hardware sections now, naming their fields
     robot.actuator  # noqa: B018
+    robot.links  # noqa: B018
     return robot
+
+
+def links_from_dict(data: Any, path: str | Path | None, robot: RobotDescription) -> LinkMasses:
+    """The ``links:`` section: per link ``{mass: kg, com: m along the link from its
+    joint}`` (the foot: ``{mass}``, at the foot's centre); errors name the field."""
+    r = Reader(path)
+    sec = r.mapping(data, "links")
+    r.only_keys(sec, LINKS, "links")
+    out = {}
+    for name, length_field in LINKS.items():
+        if name not in sec:
+            continue
+        where = f"links.{name}"
+        entry = r.mapping(sec[name], where)
+        r.only_keys(entry, ("mass", "com") if length_field else ("mass",), where)
+        mass = r.number(r.key(entry, "mass", where), f"{where}.mass", non_negative=True,
+                        lo=0.0, hi=MAX_LINK_MASS, unit="kg")
+        com = 0.0
+        if length_field:
+            length = getattr(robot, length_field)
+            com = r.number(entry.get("com", length / 2), f"{where}.com", lo=0.0, hi=length,
+                           unit=f"m (from the joint along {length_field})")
+        out[name] = LinkMass(mass, com)
+    return LinkMasses(**out)
 
 
 def _check_consistency(r: Reader, v: dict[str, Any]) -> None:

@@ -24,11 +24,13 @@ __all__ = ["PhysicsBus", "steps_per_period"]
 class PhysicsBus(Servos):
     def __init__(self, pm: PhysicsModel, data: object, rate: float,
                  after_step: Callable[[], None] | None = None, kp_scale: float = 1.0,
-                 kd_scale: float = 1.0, latency: int = 0) -> None:
+                 kd_scale: float = 1.0, latency: int = 0, **plant_options: object) -> None:
         """``kp_scale`` / ``kd_scale``: the servos' real gains against the commanded ones;
-        ``latency``: ticks between a command's send and the servo acting on it."""
+        ``latency``: ticks of command latency on top of the servo's own; ``plant_options``
+        go to :class:`~firmware_tools.physics.plant.Plant` (reply latency, encoder noise,
+        its seed, a per-step observer)."""
         self.plant = Plant(pm, data, rate, kp_scale=kp_scale, kd_scale=kd_scale,
-                           latency=latency)
+                           latency=latency, **plant_options)
         self.pm = pm
         self.d = data
         self.robot = pm.robot
@@ -75,7 +77,7 @@ class PhysicsBus(Servos):
         return self._reply
 
     def read_positions(self) -> CycleResult:
-        return self.cycle(self.d.qpos[self.pm.qpos_adr], 0.0, 0.0, 0.0)
+        return self.cycle(self.plant.reply()[0], 0.0, 0.0, 0.0)
 
     def _mode(self, joints: Iterable[int], on: bool) -> CycleResult:
         self.plant.set_mode(list(joints), on)
