@@ -18,13 +18,18 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Stream the setpoints the runtime would (gait engine, SPEC §3 references, "
         "feedback from the simulated joints) to a MuJoCo model generated from the robot "
         "description, and report distance, drift, yaw, speed against the model's, roll / pitch, "
-        "stance slip and whether it fell. Deterministic.")
+        "stance slip and whether it fell, with feasibility figures (peak torque against the "
+        "servos' torque-speed line, peak joint speed, time with no foot down, stance slip "
+        "speed, impact force). Deterministic.")
     p.add_argument("gait", metavar="GAIT.yaml")
     add_robot_option(p)
     p.add_argument("--cycles", type=int, default=20, help="gait cycles (20)")
     p.add_argument("--rate", type=float, default=200.0, help="control rate, Hz (200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--log", metavar="FILE.rrd", help="record it for the rerun viewer")
+    p.add_argument("--convergence", action="store_true",
+                   help="also run it at half the MuJoCo timestep and report both speeds and "
+                   "their difference (the bar: 10 %%; exit 1 when not met)")
     return p
 
 
@@ -49,10 +54,21 @@ def run(args: argparse.Namespace) -> int:
 
         recorder = RunRecorder(args.log, robot, gait, args.rate)
     res = physics_check(gait, robot, cycles=args.cycles, rate=args.rate, recorder=recorder)
+    conv = None
+    if args.convergence:
+        from firmware_tools.physics.feasibility import convergence
+
+        conv = convergence(gait, robot, cycles=args.cycles, rate=args.rate, coarse=res)
     if args.json:
-        print(json.dumps(res.to_dict()))
+        out = res.to_dict()
+        if conv is not None:
+            out["convergence"] = conv.to_dict()
+        print(json.dumps(out))
     else:
         print(res.format())
+        print(res.format_feasibility())
+        if conv is not None:
+            print(conv.format())
         if args.log:
             print(f"rerun log: {args.log}")
-    return 0
+    return 0 if conv is None or conv.passed else 1

@@ -38,7 +38,7 @@ legs:
   - [0.121660415984, 0.093151232735, 1.865858729895]
 robot:
   name: default
-  sha256: 44609763694a89537090662d2a68a3a1556723b0fd29d3a977bcdb04fb07d253
+  sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
 provenance:
   tool: firmware-tools trot
   template: trot
@@ -51,15 +51,15 @@ evaluation:
   event: rotation
   fitness: grounded
   valid: true
-  score: 0.836412277
-  speed: 0.836412277
+  score: 0.445480452
+  speed: 0.445480452
   penalty: 0.0
   stability_penalty: 0.0
   ground_penalty: 0.0
-  cycle_time: 0.245
+  cycle_time: 0.46
   reason: null
   max_level: 0.0
-  max_slip: 0.001018146
-  steps: 49
-  report_score: 0.836412277
-  grounded_score: 0.836412277
+  max_slip: 0.001490105
+  steps: 92
+  report_score: 0.445480452
+  grounded_score: 0.445480452

@@ -38,7 +38,7 @@ legs:
   - [0.096656204524, 0.14019866618, 1.907963743786]
 robot:
   name: default
-  sha256: 44609763694a89537090662d2a68a3a1556723b0fd29d3a977bcdb04fb07d253
+  sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
 provenance:
   tool: firmware-tools trot
   template: trot
@@ -51,15 +51,15 @@ evaluation:
   event: sprint
   fitness: grounded
   valid: true
-  score: 0.186046512
-  speed: 0.186046512
-  penalty: 0.0
+  score: -0.702439024
+  speed: 0.097560976
+  penalty: 0.8
   stability_penalty: 0.0
-  ground_penalty: 0.0
-  cycle_time: 0.215
+  ground_penalty: 0.8
+  cycle_time: 0.41
   reason: null
-  max_level: 0.0
-  max_slip: 0.000533526
-  steps: 43
-  report_score: 0.186046512
-  grounded_score: 0.186046512
+  max_level: 0.000184004
+  max_slip: 0.003834274
+  steps: 82
+  report_score: 0.097560976
+  grounded_score: -0.702439024

@@ -26,6 +26,7 @@ from firmware_tools.model.events import event_spec
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.physics.bus import PhysicsBus
+from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.runtime.loop import RunSummary, Runtime, RuntimeSettings
@@ -55,6 +56,16 @@ class PhysicsResult:
     max_slip: float  # m: largest horizontal travel of a foot during one stance
     fell: bool
     reason: str | None
+    # Feasibility (physics/feasibility.py), over the gait's ticks, sampled every MuJoCo step.
+    peak_torque: float = math.nan  # N·m
+    peak_torque_ratio: float = math.nan  # of the torque-speed line at that speed
+    saturated: float = math.nan  # fraction of joint-samples at the line
+    peak_joint_speed: float = math.nan  # rad/s
+    joint_speed_p95: float = math.nan  # rad/s, of the fastest joint
+    airborne: float = math.nan  # fraction of the time with no foot down
+    slip_median: float = math.nan  # m/s, grounded feet's horizontal speed
+    slip_max: float = math.nan
+    impact: float = math.nan  # peak total vertical contact force / weight
 
     def to_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -71,6 +82,15 @@ class PhysicsResult:
                 f"{math.degrees(self.max_pitch):.1f}°, stance slip ≤ {self.max_slip * 1000:.1f} mm"
                 + (f" [{self.reason}]" if self.reason else ""))
 
+    def format_feasibility(self) -> str:
+        """The feasibility figures as one line (``physics`` prints it under :meth:`format`)."""
+        return (f"feasibility: peak torque {self.peak_torque:.2f} N·m = "
+                f"{self.peak_torque_ratio:.0%} of the torque-speed line (at it "
+                f"{self.saturated:.1%} of the time); peak joint speed "
+                f"{self.peak_joint_speed:.2f} rad/s (p95 {self.joint_speed_p95:.2f}); no foot "
+                f"down {self.airborne:.1%} of the time; stance slip {self.slip_median:.3f} m/s "
+                f"median, {self.slip_max:.3f} max; impact {self.impact:.2f}x weight")
+
 
 def _rpy(quat: np.ndarray) -> tuple[float, float, float]:
     w, x, y, z = quat
@@ -84,8 +104,9 @@ class _Observer:
     """A runtime recorder that watches the simulated body and feet (and forwards)."""
 
     def __init__(self, pm: PhysicsModel, data: object, z0: float, cycles: int,
-                 inner: object = None) -> None:
+                 inner: object = None, feasibility: Feasibility | None = None) -> None:
         self.pm, self.d, self.z0, self.inner = pm, data, z0, inner
+        self.feasibility = feasibility
         self.cycles = cycles
         self.runtime: Runtime | None = None
         self.start: tuple[float, float, float, float] | None = None  # x, y, yaw, t
@@ -111,6 +132,8 @@ class _Observer:
         if not self._frozen:  # up to the tick that completes the last cycle asked for
             self.last = (float(pos[0]), float(pos[1]), self.yaw_unwrapped, t)
             self._frozen = self.runtime is not None and self.runtime.summary.cycles >= self.cycles
+        if self.feasibility is not None:  # sampled over the same ticks as the distance
+            self.feasibility.active = not self._frozen
         self.max_roll = max(self.max_roll, abs(roll))
         self.max_pitch = max(self.max_pitch, abs(pitch))
         feet = d.site_xpos[self.pm.foot_sites][:, :2]
@@ -172,8 +195,9 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     pert = perturbation or NOMINAL
     pm = PhysicsModel(pert.robot(robot), **pert.model_options(robot))
     d, z0 = start_state(pm, gait)
-    bus = PhysicsBus(pm, d, rate, **pert.bus_options())
-    obs = _Observer(pm, d, z0, cycles, recorder)
+    feas = Feasibility(pm, d)
+    bus = PhysicsBus(pm, d, rate, **pert.bus_options(), observer=feas.step)
+    obs = _Observer(pm, d, z0, cycles, recorder, feas)
     settings = RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
                                missed_ticks=10**6, overrun_streak=10**9)
     # A calibration error: the runtime believes the identity mounting, the joints sit off.
@@ -196,7 +220,7 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
         gait.name, gait.event, n, t, t / n if n else math.nan,
         model.cycle_time if model.valid else math.nan, x1 - x0, y1 - y0, yaw, speed,
         model_speed, speed / model_speed if model_speed else math.nan, obs.max_roll,
-        obs.max_pitch, obs.max_slip, obs.fell, reason), summary
+        obs.max_pitch, obs.max_slip, obs.fell, reason, **feas.result_fields()), summary
 
 
 def physics_score(result: PhysicsResult) -> float:

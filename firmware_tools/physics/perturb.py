@@ -4,7 +4,8 @@ A gait is good when it walks on many plausible robots, not when it scores on one
 simulated trajectory. A :class:`Perturbation` changes what the real robot may differ
 in from its description: friction, body and motor masses, a centre-of-gravity
 offset, the servos' real gains against the commanded ones, their torque limit, a
-command latency, a constant calibration error per joint, MuJoCo's timestep. The
+command latency, a constant calibration error per joint, MuJoCo's timestep, and the
+physical servo's reflected inertia (armature), joint friction and reply latency. The
 fixed set is the single perturbations of issue 13 (one thing at a time); random
 robots are drawn from the ranges of the robot description's ``randomise:`` section
 (defaults below), each from its own seed, so every candidate of an optimisation can
@@ -41,6 +42,9 @@ class Perturbation:
     latency: int = 0  # ticks from a command's send to the servo acting on it
     calibration: tuple[float, ...] = field(default=(0.0,) * 12)  # rad, per joint
     timestep: float = TIMESTEP
+    armature: float = 1.0  # reflected inertia scale
+    joint_friction: float = 1.0  # joint friction scale (Coulomb and viscous together)
+    reply_latency: int = 0  # ticks on top of the servo's own
 
     def robot(self, robot: RobotDescription) -> RobotDescription:
         """The robot with this perturbation's masses (geometry and everything else kept)."""
@@ -52,10 +56,14 @@ class Perturbation:
         from firmware_tools.physics.model import FRICTION
 
         return {"friction": FRICTION * self.friction, "timestep": self.timestep,
-                "cog": self.cog, "torque_scale": self.torque}
+                "cog": self.cog, "torque_scale": self.torque, "armature_scale": self.armature,
+                "joint_friction_scale": self.joint_friction}
 
     def bus_options(self) -> dict[str, Any]:
-        return {"kp_scale": self.kp, "kd_scale": self.kd, "latency": self.latency}
+        """Keyword arguments of the plant (and PhysicsBus): the real gains' scales, and the
+        command and reply latencies on top of the servo's own."""
+        return {"kp_scale": self.kp, "kd_scale": self.kd, "latency": self.latency,
+                "reply_latency": self.reply_latency}
 
     def calibration_error(self) -> np.ndarray:
         """(4, 3) rad: the robot's joints sit this far from where the calibration says."""
@@ -86,6 +94,9 @@ def fixed_set() -> list[Perturbation]:
         Perturbation("CoG 1 cm left", cog=(0.0, 0.01, 0.0)),
         Perturbation("timestep 0.5 ms", timestep=0.0005),
         Perturbation("calibration +1 deg on every joint", calibration=(deg,) * 12),
+        Perturbation("armature x2", armature=2.0),
+        Perturbation("joint friction x2", joint_friction=2.0),
+        Perturbation("1 tick of reply latency", reply_latency=1),
     ]
 
 
@@ -115,6 +126,8 @@ DEFAULT_RANGES: dict[str, Any] = {
     "latency": [0, 1],
     "calibration": [-0.01, 0.01],
     "timestep": [0.001, 0.0005],
+    "armature": [0.7, 1.5],
+    "joint_friction": [0.5, 2.0],
 }
 
 
@@ -150,11 +163,13 @@ def random_robot(ranges: Mapping[str, Any], seed: int, index: int) -> Perturbati
     lat_lo, lat_hi = (int(v) for v in ranges["latency"])
     cog = tuple(u("cog") for _ in range(3))
     cal = tuple(u("calibration") for _ in range(12))
-    return Perturbation(
+    p = Perturbation(
         f"random {seed}/{index}", friction=u("friction"), body_mass=u("body_mass"),
         motor_mass=u("motor_mass"), cog=(cog[0], cog[1], 0.25 * cog[2]), kp=u("kp"),
         kd=u("kd"), torque=u("torque"), latency=int(rng.integers(lat_lo, lat_hi + 1)),
         calibration=cal, timestep=float(rng.choice(ranges["timestep"])))
+    # Drawn after the others, so the robots drawn before these fields existed stay the same.
+    return dataclasses.replace(p, armature=u("armature"), joint_friction=u("joint_friction"))
 
 
 def random_set(robot: RobotDescription, n: int, seed: int) -> list[Perturbation]:

@@ -60,15 +60,16 @@ class Plant:
 
     ``kp_scale`` / ``kd_scale``: the servos' real gains against the commanded ones;
     ``latency``: ticks of command latency on top of the servo's own ``command_latency``
-    (a perturbation's); ``reply_latency``: ticks the reply's joint state is old (default
-    the servo's); ``encoder_noise``: std of the reported position (rad; default the
-    servo's), drawn from a numpy Generator seeded ``seed`` once per tick, so a run is
-    deterministic however often :meth:`reply` is called within a tick; ``observer``: a
-    callable run after every MuJoCo step (the feasibility figures watch each step).
+    (a perturbation's); ``reply_latency``: ticks of reply latency (how old the reply's
+    joint state is) on top of the servo's own; ``encoder_noise``: std of the reported
+    position (rad; default the servo's), drawn from a numpy Generator seeded ``seed``
+    once per tick, so a run is deterministic however often :meth:`reply` is called
+    within a tick; ``observer``: a callable run after every MuJoCo step (the
+    feasibility figures watch each step).
     """
 
     def __init__(self, pm: PhysicsModel, data: object, rate: float, kp_scale: float = 1.0,
-                 kd_scale: float = 1.0, latency: int = 0, *, reply_latency: int | None = None,
+                 kd_scale: float = 1.0, latency: int = 0, *, reply_latency: int = 0,
                  encoder_noise: float | None = None, seed: int = 0,
                  observer: object = None) -> None:
         self.pm = pm
@@ -80,8 +81,7 @@ class Plant:
         self.motor_mode = np.zeros(12, dtype=bool)
         self.kp_scale, self.kd_scale = kp_scale, kd_scale
         self.latency = int(latency) + int(self.servo.command_latency)
-        self.reply_latency = int(self.servo.reply_latency if reply_latency is None
-                                 else reply_latency)
+        self.reply_latency = int(reply_latency) + int(self.servo.reply_latency)
         self.encoder_noise = float(self.servo.encoder_noise if encoder_noise is None
                                    else encoder_noise)
         self.rng = np.random.default_rng(seed)
