@@ -23,7 +23,8 @@ def test_model_geometry_is_the_fk(robot):
         np.testing.assert_allclose(pm.feet_in_body(q), kinematics.feet(q, robot), atol=1e-9,
                                    rtol=0)
     m = pm.model
-    assert m.body_mass.sum() == pytest.approx(robot.m_body + 12 * robot.m_motor)
+    assert m.body_mass.sum() == pytest.approx(robot.m_body + 12 * robot.m_motor
+                                              + 4 * robot.links.per_leg)
     for j, name in enumerate(("FL_q1", "FL_q2", "FL_q3")):
         assert tuple(m.joint(name).range) == (robot.q_min[j], robot.q_max[j])
     assert m.geom("RR_foot").size[0] == robot.r_e
@@ -62,10 +63,11 @@ def test_physics_fitness_is_the_model_speed_the_physics_confirms(robot, trot_rot
     want = (min(ev.speed, phys.speed / PHYSICS_RATIO)
             - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score))
     assert got[0] == got[1] == pytest.approx(want, abs=1e-12)
-    # A gait the model rates highly (valid, no penalty, 1.27 m/s) that falls in the physics:
-    # the grounded-fitness optimum shipped before the physics check. It scores -inf.
+    # A gait the model rates highly (valid, no penalty, 0.60 m/s: six times the trot) that
+    # falls in the physics: the grounded-fitness optimum (CMA-ES, 150,000 evaluations, seed
+    # 0; as shipped before the physics check, remade for v_m 3). It scores -inf.
     kinematic = load_gait(Path(__file__).parent / "data" / "kinematic-sprint.yaml", robot)
-    assert simulate(kinematic, robot, fitness="grounded").score > 1.0
+    assert simulate(kinematic, robot, fitness="grounded").score > 0.5
     fall = scorer(kinematic.rp, robot, "sprint", "physics", workers=1, template=kinematic,
-                  physics_cycles=6)
+                   physics_cycles=6, sync=kinematic.sync)
     assert fall(kinematic.waypoints[None])[0] == -np.inf
