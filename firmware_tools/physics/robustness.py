@@ -31,6 +31,18 @@ def real_speed(r: PhysicsResult) -> float:
     return r.speed
 
 
+def _feasibility(res: list[PhysicsResult]) -> dict[str, float | None]:
+    """The runs' feasibility figures (physics/feasibility.py): the worst over the runs of
+    the peaks, the median of the typical ones."""
+    def agg(fn: Any, key: str) -> float | None:
+        vals = [getattr(r, key) for r in res if math.isfinite(getattr(r, key))]
+        return float(fn(vals)) if vals else None
+    return {"peak_torque_ratio": agg(max, "peak_torque_ratio"),
+            "peak_joint_speed": agg(max, "peak_joint_speed"),
+            "airborne": agg(np.median, "airborne"), "slip_median": agg(np.median, "slip_median"),
+            "slip_max": agg(max, "slip_max"), "impact": agg(max, "impact")}
+
+
 def succeeded(r: PhysicsResult, bar: float) -> bool:
     return (not r.fell and r.reason is None and math.isfinite(r.ratio) and r.ratio >= bar)
 
@@ -61,6 +73,7 @@ class RobustnessReport:
             out["spread"] = (float((np.quantile(speeds, 0.9) - np.quantile(speeds, 0.1)) / med)
                              if med > 0 else None)
             out["failed"] = [label for label, r in rows if not succeeded(r, 0.7)]
+            out["feasibility"] = _feasibility(res)
         return out
 
     def to_dict(self) -> dict[str, Any]:
