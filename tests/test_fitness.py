@@ -95,7 +95,7 @@ def test_validity_rule_in_the_simulator(robot):
     n = 1
     while z(0.3) - z(0.3 + n * STEP) <= robot.z_tol:
         n += 1
-    assert n == 2  # worked out: 1.6 mm after one step, 3.3 mm after two
+    assert n == 3  # worked out: 0.8 mm after one 0.015 rad step, 1.6 after two, 2.3 after three
     ev = simulate(low_swing_gait(robot), robot)
     assert not ev.valid and ev.score is None
     assert ev.reason.startswith(REASON_SWING_BELOW) and "FR" in ev.reason

@@ -2,7 +2,7 @@
 
 Only q1 moves, so every foot stays at the same height (z does not depend on q1)
 and the gait is valid throughout; each move lasts a known number of steps
-because its size is (n - 0.5) motor steps (v_m·dt = 0.03 rad).
+because its size is (n - 0.5) motor steps (v_m·dt = 0.015 rad for the default robot).
 
 RP = [T, T, F, F]: s0 = 0, s1 = 1; waypoint 1 -> 2 is the lift-off, 0 the touch-down.
 Group A (FL, RR) moves 0->1: 2 steps, 1->2: 1, 2->3: 2, 3->0: 1.
@@ -28,10 +28,12 @@ import yaml
 
 from firmware_tools.model.engine import GaitEngine
 from firmware_tools.model.gait import make_gait
+from firmware_tools.model.robot import load_robot
 from firmware_tools.sim.reference import simulate
 from tests.conftest import GAITS
 
-STEP = 0.03  # v_m * dt of the default robot
+_DEFAULT = load_robot(GAITS / "robot.yaml")
+STEP = _DEFAULT.v_m * _DEFAULT.dt  # one motor step of the default robot (0.015 rad)
 
 
 def q1_path(durations: list[int]) -> list[float]:
@@ -43,8 +45,8 @@ def q1_path(durations: list[int]) -> list[float]:
 
 
 def sync_gait(robot):
-    a = q1_path([2, 1, 2, 1])  # 0, 0.045, 0.06, 0.015 -> back to 0 in 1 step
-    b = q1_path([2, 3, 3, 2])  # 0, 0.045, 0.12, 0.045 -> back to 0 in 2 steps
+    a = q1_path([2, 1, 2, 1])  # 0, 1.5, 2, 0.5 steps -> back to 0 in 1 step
+    b = q1_path([2, 3, 3, 2])  # 0, 1.5, 4, 1.5 steps -> back to 0 in 2 steps
     legs = []
     for path in (a, b, b, a):  # FL (A), FR (B), RL (B), RR (A)
         legs.append([[v, 0.3, 1.5] for v in path])
