@@ -463,11 +463,13 @@ def test_intermittent_missing_and_garbage_replies_are_ridden_out(robot, trot_spr
 
 
 def test_late_replies_are_replies(robot, trot_sprint):
-    """A servo whose replies are those to the command 3 ticks before: nothing is missed,
-    the legs wait for the feedback, so the cycle takes longer than the simulator's."""
+    """A servo whose replies are those to the command 6 ticks before: nothing is missed,
+    the legs wait for the feedback, so the cycle takes longer than the simulator's. (At
+    v_m 3 a reply 3 ticks late lags 0.045 rad at most, and the legs' waits for their pair
+    absorb it: 6 ticks, the 0.09 rad of 3 ticks at the former v_m 6.)"""
     s = RuntimeSettings(cycles=1)
     summary, _, _ = ideal_run(robot, trot_sprint, s,
-                              lambda sv, rt: sv.inject(4, "late", ticks=3))
+                              lambda sv, rt: sv.inject(4, "late", ticks=6))
     assert summary.exit_code == EXIT_OK and summary.missed_replies == 0
     ev = simulate(trot_sprint, robot)
     cycle = next(n for n, e in summary.events if e.kind == "cycle")

@@ -267,8 +267,8 @@ def test_physics_result_and_cli_carry_the_feasibility_and_convergence(robot, tro
     assert lines[1].startswith("feasibility: peak torque") and "impact" in lines[1]
 
 
-@pytest.mark.parametrize("name", ["trot-sprint", "trot-rotation"])
-def test_the_trots_converge_at_half_the_timestep(robot, name):
+@pytest.mark.parametrize("name", ["trot-sprint", "trot-rotation", "sprint", "rotation"])
+def test_the_trots_and_shipped_gaits_converge_at_half_the_timestep(robot, name):
     from firmware_tools.model.gait import load_gait
     from tests.conftest import GAITS
 
