@@ -53,10 +53,8 @@ lock-upgrade: $(LOCK_VENV)/bin/pip-compile
 
 # Regenerate the hand-made starting gaits (the trots) from their foot paths, into the package
 # data. They are written rounded (1e-12 rad, figures 1e-9), so git stays clean on any machine.
-# The sprint's stance stroke is cut into 5 moves: with 4, at v_m 3 its stance feet slip 3.8 mm
-# (over slip_tol) while a group waits for its pair to lift off; with 5, 0.27 mm.
 gaits: $(STAMP)
-	$(VENV)/bin/firmware-tools trot --event sprint --stance 5 --out firmware_tools/data/trot-sprint.yaml
+	$(VENV)/bin/firmware-tools trot --event sprint --out firmware_tools/data/trot-sprint.yaml
 	$(VENV)/bin/firmware-tools trot --event rotation --out firmware_tools/data/trot-rotation.yaml
 
 # Remake the shipped optimised gaits exactly as the README says: CMA-ES, symmetric, on the
