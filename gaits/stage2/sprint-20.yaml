@@ -1,5 +1,5 @@
 format: firmware-tools/gait@1
-name: sprint-final
+name: sprint-20
 event: sprint
 rp: [true, true, true, true, true, false, false]
 sync: pair
@@ -85,7 +85,7 @@ evaluation:
   report_score: 0.32901441026307987
   grounded_score: 0.32901441026307987
   physics:
-    gait: sprint-final
+    gait: sprint-20
     event: sprint
     cycles: 20
     time: 10.824999999999322
