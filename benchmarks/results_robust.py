@@ -1,0 +1,137 @@
+"""docs/RESULTS.md: the shipped gaits against the trots on robots they never met.
+
+Issue 13 item 5 asks of the shipped gaits, on a held-out random set of at least 32
+plausible robots (seeded, never used while optimising):
+
+- both succeed (no fall, no fault, at least 70 % of the model's speed) on >= 90 % of them;
+- their median real speed beats the previous shipped gaits and the trots on the same set;
+- the sprint walks 60 cycles with less than 15 degrees of yaw;
+- over a scan of ``run_kp`` 19-21 (0.1 steps) the 10th-90th percentile of the speed stays
+  within +-15 % of its median.
+
+This script measures all of it for any gaits given, on the same robots, and prints a
+markdown table (``--write`` puts it in docs/RESULTS.md) with the machine, commit and
+date. The held-out seed differs from every seed the optimiser's robust fitness uses
+(``optimise --seed``, small integers; the re-check's seed + 1000).
+
+    python benchmarks/results_robust.py --gait sprint=firmware_tools/data/sprint.yaml \
+        --gait "sprint (before)=old-sprint.yaml" --write
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import GAITS, REPO_ROOT, commit, machine
+
+from firmware_tools.model.gait import GaitTable, load_gait
+from firmware_tools.model.robot import RobotDescription, load_robot
+from firmware_tools.optimise.executors import make_executor
+from firmware_tools.physics.check import _check_one
+from firmware_tools.physics.perturb import NOMINAL, random_set
+from firmware_tools.physics.robustness import real_speed, succeeded
+
+HELD_OUT_SEED = 7919  # never an optimisation seed
+BAR = 0.7
+
+
+def _kp_robot(robot: RobotDescription, kp: float) -> RobotDescription:
+    extra = dict(robot.extra)
+    extra["actuator"] = {**extra.get("actuator", {}), "run_kp": kp}
+    return dataclasses.replace(robot, extra=extra)
+
+
+def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cycles: int,
+            executor: object) -> dict:
+    held = random_set(robot, robots, HELD_OUT_SEED)
+    jobs = [(gait, robot, cycles, 200.0, p) for p in held]
+    kps = [round(19.0 + 0.1 * i, 1) for i in range(21)]
+    jobs += [(gait, _kp_robot(robot, kp), cycles, 200.0, NOMINAL) for kp in kps]
+    jobs.append((gait, robot, 60, 200.0, NOMINAL))
+    t0 = time.perf_counter()
+    res = executor.map(_check_one, jobs)
+    held_res, kp_res, long = res[:robots], res[robots:robots + len(kps)], res[-1]
+    speeds = np.array([real_speed(r) for r in held_res])
+    kp_speeds = np.array([real_speed(r) for r in kp_res])
+    kp_med = float(np.median(kp_speeds))
+    lo, hi = (float(np.quantile(kp_speeds, q)) for q in (0.1, 0.9))
+    return {
+        "name": name, "event": gait.event,
+        "success": float(np.mean([succeeded(r, BAR) for r in held_res])),
+        "falls": int(sum(r.fell for r in held_res)),
+        "faults": int(sum(r.reason is not None and not r.fell for r in held_res)),
+        "median": float(np.median(speeds)), "p20": float(np.quantile(speeds, 0.2)),
+        "model": float(held_res[0].model_speed),
+        "kp_median": kp_med,
+        "kp_spread": (max(kp_med - lo, hi - kp_med) / kp_med) if kp_med > 0 else math.inf,
+        "long_yaw": math.degrees(long.yaw), "long_ratio": long.ratio, "long_fell": long.fell,
+        "long_reason": long.reason, "seconds": time.perf_counter() - t0,
+    }
+
+
+def table(rows: list[dict], robots: int, cycles: int) -> str:
+    unit = {"sprint": "m/s", "rotation": "rad/s"}
+    out = [f"Machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}.",
+           "",
+           f"Held-out robots: {robots} random plausible robots (`randomise:` ranges of the "
+           f"default robot, seed {HELD_OUT_SEED}, never used while optimising), {cycles} "
+           f"cycles each at 200 Hz. Success: no fall, no fault, at least {BAR:.0%} of the "
+           "model's speed. Speeds count a fall or a fault as 0. `run_kp` scan: 19.0 to 21.0 "
+           "in 0.1 steps on the nominal robot; spread: the larger distance of the 10th and "
+           "90th percentile from the median, over the median. Long run: 60 cycles, nominal "
+           "robot.",
+           "",
+           "| gait | event | success | falls / faults | median speed | p20 | model speed | "
+           "kp scan median | kp spread | 60 cycles: yaw, ratio |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        u = unit.get(r["event"], "")
+        long = ("fell" if r["long_fell"] else f"{r['long_yaw']:+.1f}°, {r['long_ratio']:.0%}")
+        if r["long_reason"] and not r["long_fell"]:
+            long += f" ({r['long_reason']})"
+        out.append(f"| {r['name']} | {r['event']} | {r['success']:.0%} | {r['falls']} / "
+                   f"{r['faults']} | {r['median']:.4f} {u} | {r['p20']:.4f} | "
+                   f"{r['model']:.4f} | {r['kp_median']:.4f} | ±{r['kp_spread']:.0%} | "
+                   f"{long} |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--gait", action="append", default=[], metavar="NAME=FILE",
+                    help="a gait to measure (default: the trots and the shipped gaits)")
+    ap.add_argument("--robots", type=int, default=32)
+    ap.add_argument("--cycles", type=int, default=20)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--write", action="store_true", help="write docs/RESULTS.md")
+    args = ap.parse_args()
+    robot = load_robot()
+    named = [g.split("=", 1) for g in args.gait] or [
+        [n, str(GAITS / f"{n}.yaml")] for n in
+        ("trot-sprint", "sprint", "trot-rotation", "rotation")]
+    rows = []
+    with make_executor(None, args.workers) as ex:
+        for name, path in named:
+            gait = load_gait(Path(path), robot)
+            rows.append(measure(name, gait, robot, args.robots, args.cycles, ex))
+            r = rows[-1]
+            print(f"{name}: success {r['success']:.0%}, median {r['median']:.4f}, kp spread "
+                  f"±{r['kp_spread']:.0%}, 60-cycle yaw {r['long_yaw']:+.1f}° "
+                  f"({r['seconds']:.0f} s)", flush=True)
+    text = table(rows, args.robots, args.cycles)
+    print(text)
+    if args.write:
+        doc = REPO_ROOT / "docs" / "RESULTS.md"
+        doc.write_text("# Results: the shipped gaits on robots they never met\n\n"
+                       "Made by `benchmarks/results_robust.py` (issue 13 item 5).\n\n"
+                       + text + "\n")
+        print(f"wrote {doc}")
+
+
+if __name__ == "__main__":
+    main()
