@@ -1,6 +1,8 @@
 """An emulated robot: 12 servos on python-can buses (virtual by default), of a pluggable
 family: MIT mini-cheetah frames (:class:`MitFamily`) or CyberGear / RobStride 29-bit frames
-(:class:`CyberGearFamily`), chosen by the robot description's ``servos.protocol``.
+(:class:`CyberGearFamily`), chosen by the robot description's ``servos.protocol``. On a
+mixed robot (protocol per channel or per joint) each servo is of its joint's family, with
+that family's actuator ranges, and answers only frames of its own family.
 
 Each servo is a joint with inertia, viscous and Coulomb friction, a torque and
 a speed limit, driven by the MIT control law
@@ -31,7 +33,7 @@ import threading
 import time
 import uuid
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import can
@@ -282,12 +284,27 @@ class EmulatedRobot:
         thermal: ThermalModel | None = None,
     ) -> None:
         self.map = servo_map
-        if family is None:
-            if servo_map.protocol not in FAMILIES:
-                raise ValueError(f"no emulated servo family for protocol "
-                                 f"{servo_map.protocol!r} (known: {', '.join(FAMILIES)})")
-            family = FAMILIES[servo_map.protocol](actuator, servo_map.master_id)
-        self.family = family
+        if family is not None:  # every servo of this one family
+            self.families = {family.name: family}
+            self.joint_family = [family] * len(servo_map.joints)
+        else:
+            self.families = {}
+            for name in servo_map.protocols:
+                if name not in FAMILIES:
+                    raise ValueError(f"no emulated servo family for protocol {name!r} "
+                                     f"(known: {', '.join(FAMILIES)})")
+                ranges = (actuator.ranges_for(name) if hasattr(actuator, "ranges_for")
+                          else actuator.ranges)
+                self.families[name] = FAMILIES[name](replace(actuator, ranges=ranges),
+                                                     servo_map.master_id)
+            self.joint_family = [self.families[servo_map.protocol_of(j)]
+                                 for j in range(len(servo_map.joints))]
+        #: The family of a one-family robot (on a mixed robot: the first joint's).
+        self.family = self.joint_family[0]
+        self._channel_families = {
+            ch: list(dict.fromkeys(self.joint_family[j] for j in range(len(servo_map.joints))
+                                   if servo_map.joints[j][0] == ch))
+            for ch in servo_map.channels}
         self.mounting = mounting
         self.dyn = dynamics or JointDynamics()
         self.thermal = thermal or ThermalModel()
@@ -411,11 +428,17 @@ class EmulatedRobot:
             while (more := bus.recv(0.0)) is not None:
                 batch.append(more)
             replies = []
+            families = self._channel_families[channel]
             for m in batch:
-                sid = self.family.target(m)
-                joint = None if sid is None else self._by_key.get((channel, sid))
+                joint = None
+                for fam in families:
+                    sid = fam.target(m)
+                    j = None if sid is None else self._by_key.get((channel, sid))
+                    if j is not None and self.joint_family[j] is fam:
+                        joint = j
+                        break
                 if joint is None:
-                    continue  # not one of ours (or another servo's reply)
+                    continue  # not one of ours (or another servo's reply, or another family's)
                 # The frame acts when it was sent (its bus timestamp), not when this
                 # thread got round to it: a stalled emulator thread must not look
                 # like a gap in the commands (and trip the watchdog).
@@ -440,10 +463,11 @@ class EmulatedRobot:
             s = self.servos[joint]
             s.received += 1
             was_tripped = s.tripped
-            self._integrate(s, now)
-            req = self.family.decode(msg)
+            family = self.joint_family[joint]
+            self._integrate(s, now, family)
+            req = family.decode(msg)
             s.frames[req.kind] = s.frames.get(req.kind, 0) + 1
-            protecting = self.family.reports_faults
+            protecting = family.reports_faults
             if req.kind == "enter":
                 if not (protecting and (s.tripped or s.fault_bits)):
                     s.motor_mode = True  # (a faulted servo refuses to run)
@@ -469,19 +493,19 @@ class EmulatedRobot:
                     self._by_key[(channel, new)] = joint
             out: list[can.Message] = []
             if s.tripped and not was_tripped:
-                report = self.family.fault_report(s, s.temperature >= self.thermal.warning)
+                report = family.fault_report(s, s.temperature >= self.thermal.warning)
                 if report is not None:
                     out.append(report)
             if s.fault == "dead":
                 return []
             if s.fault == "garbage":
-                return [self.family.garbage(s, self.rng)]
-            reply = self.family.reply(s, req, s.motor_mode)
+                return [family.garbage(s, self.rng)]
+            reply = family.reply(s, req, s.motor_mode)
             if reply is not None:
                 out.insert(0, reply)
         return out
 
-    def _integrate(self, s: EmulatedServo, now: float) -> None:
+    def _integrate(self, s: EmulatedServo, now: float, family: ServoFamily) -> None:
         """Advance the joint from its last update to ``now`` (fixed steps) under its command.
 
         In motor mode with no command for ``watchdog`` seconds, the servo leaves motor
@@ -500,15 +524,15 @@ class EmulatedRobot:
         n = min(n, 4000)  # a long idle gap: 2 s of motion is plenty to settle
         if s.fault == "stuck":
             s.vel = 0.0
-            self._heat(s, 0.0, dt)
+            self._heat(s, 0.0, dt, family)
             return
-        self._heat(s, self._steps(s, t0, n) / n, dt)
+        self._heat(s, self._steps(s, t0, n) / n, dt, family)
 
-    def _heat(self, s: EmulatedServo, tau_sq: float, dt: float) -> None:
+    def _heat(self, s: EmulatedServo, tau_sq: float, dt: float, family: ServoFamily) -> None:
         """Winding temperature over ``dt`` s at mean squared torque ``tau_sq``; a servo of a
         protecting family trips at the threshold (reset mode: torque off)."""
         s.temperature = self.thermal.step(s.temperature, tau_sq, max(dt, 0.0))
-        if self.family.reports_faults and s.temperature >= self.thermal.trip and not s.tripped:
+        if family.reports_faults and s.temperature >= self.thermal.trip and not s.tripped:
             s.tripped = True
             s.motor_mode = False
             s.cmd = (0.0, 0.0, 0.0, 0.0, 0.0)

@@ -19,6 +19,7 @@ from firmware_tools.calibration.file import Calibration, load_calibration, rando
 from firmware_tools.io.errors import UserError
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.servos.canbus import CanTrace, ServoBus
+from firmware_tools.servos.errors import explain, is_bus_error
 from firmware_tools.servos.factory import open_can
 
 
@@ -80,7 +81,11 @@ def _channel_overrides(values: list[str]) -> dict[str, str]:
 def open_bus(args: argparse.Namespace, robot: RobotDescription,
              emulator_options: dict[str, Any] | None = None) -> Iterator[BusSession]:
     """The servo bus (and, on ``--bus virtual``, the emulated robot); always closed after,
-    with the CAN trace flushed, whatever happens inside."""
+    with the CAN trace flushed, whatever happens inside.
+
+    A CAN failure escaping the session (a send or receive error while a command talks to
+    the servos) becomes one line saying what it means and the fix
+    (:mod:`firmware_tools.servos.errors`), never a traceback."""
     emulator = None
     trace = None
     bus = None
@@ -103,6 +108,14 @@ def open_bus(args: argparse.Namespace, robot: RobotDescription,
             trace = CanTrace(args.can_log)
         bus = open_can(robot, interface=interface, channels=overrides, trace=trace)
         yield BusSession(bus, emulator, trace)
+    except Exception as exc:
+        if not is_bus_error(exc):
+            raise
+        if getattr(exc, "explained", False):
+            raise UserError(str(exc)) from None
+        channel = getattr(exc, "robot_channel", None) or next(iter(robot.servo_map.channels))
+        raise UserError(explain(exc, channel, bitrate=robot.servo_map.channels[channel].bitrate)
+                        ) from None
     finally:
         if bus is not None:
             bus.close()

@@ -13,6 +13,7 @@ that gait tables record. Sections of the robot YAML::
         ...
     actuator:
       model: mit                             # ACTUATOR_RANGES: cybergear, robstride-01, ...
+                                             # (default: servos.protocol's own ranges)
       position: [-12.5, 12.5]                # encodable ranges (override the model's)
       velocity: [-65, 65]
       kp: [0, 500]
@@ -23,6 +24,29 @@ that gait tables record. Sections of the robot YAML::
       damping_kd: 1.0                        # safe stop: kp = 0, this kd
       reply_timeout: 0.004                   # s, to collect a cycle's replies
       watchdog: 0.25                         # s of silence after which the servos go limp
+
+A robot whose servos speak more than one protocol (a *mixed* robot) names the protocol
+per channel or per joint; the most specific wins (joint, then channel, then
+``servos.protocol``)::
+
+    servos:
+      protocol: mit                          # the default
+      channels:
+        can0: {bitrate: 1000000}             # mit
+        can1: {bitrate: 1000000, protocol: cybergear}
+      joints:
+        FL: [[can0, 1], [can0, 2], [can0, 3]]
+        RL: [[can1, 7], [can1, 8], {channel: can1, id: 9, protocol: cybergear}]
+        RR: [[can1, 10], [can1, 11], [can1, 12, cybergear]]   # or a third element
+    actuator:
+      model: mit                             # the ranges of servos.protocol's joints
+      families:                              # every other protocol's: model and overrides
+        cybergear: {model: robstride-01, torque: [-12, 12]}
+
+Each protocol's joints are encoded with their own family's ranges (a family left out of
+``families`` takes its protocol's own row of ACTUATOR_RANGES); :attr:`ActuatorModel.ranges`
+is what *every* joint can carry (the intersection), which is what the checks that treat
+the 12 joints alike (gains, the pre-flight, upload, the physics torque) use.
 """
 
 from __future__ import annotations
@@ -96,9 +120,21 @@ ACTUATOR_RANGES: dict[str, ActuatorRanges] = {
 }
 
 
+def intersect_ranges(ranges: list[ActuatorRanges]) -> ActuatorRanges:
+    """What every one of ``ranges`` can carry (per field: the highest low, the lowest high)."""
+    fields = {}
+    for name in RANGE_FIELDS:
+        lows, highs = zip(*(getattr(r, name) for r in ranges), strict=True)
+        fields[name] = (max(lows), min(highs))
+    return ActuatorRanges(**fields)
+
+
+RANGE_FIELDS = ("position", "velocity", "kp", "kd", "torque")
+
+
 @dataclass(frozen=True)
 class ActuatorModel:
-    ranges: ActuatorRanges = ActuatorRanges()
+    ranges: ActuatorRanges = ActuatorRanges()  # what every joint can carry (all families)
     run_kp: float = 20.0
     run_kd: float = 0.5
     damping_kd: float = 1.0
@@ -109,6 +145,23 @@ class ActuatorModel:
     # MIT servos set it in their own setup menu (CAN_TIMEOUT, in 25 µs loop cycles: the
     # firmware default 1000 = 25 ms); the emulated ones in hil/ use 0.25 s.
     watchdog: float = 0.25
+    # Per protocol family spoken by the robot: (protocol, actuator model, encodable ranges).
+    # Empty for a model built without a servo map: every protocol then uses ``ranges``.
+    families: tuple[tuple[str, str, ActuatorRanges], ...] = ()
+
+    def ranges_for(self, protocol: str) -> ActuatorRanges:
+        """The encodable ranges of the joints that speak ``protocol`` (their frames')."""
+        for name, _, rng in self.families:
+            if name == protocol:
+                return rng
+        return self.ranges
+
+    def model_for(self, protocol: str) -> str:
+        """The actuator model (a row of ACTUATOR_RANGES) of ``protocol``'s joints."""
+        for name, model, _ in self.families:
+            if name == protocol:
+                return model
+        return self.model
 
 
 @dataclass(frozen=True)
@@ -116,6 +169,7 @@ class ServoChannel:
     name: str
     bitrate: int = DEFAULT_BITRATE
     options: dict[str, Any] = field(default_factory=dict)  # passed to can.Bus
+    protocol: str | None = None  # the channel's protocol (None: servos.protocol)
 
 
 @dataclass(frozen=True)
@@ -125,10 +179,36 @@ class ServoMap:
     master_id: int
     channels: dict[str, ServoChannel]
     joints: tuple[tuple[str, int], ...]  # 12 x (channel name, CAN id)
-    protocol: str = "mit"  # a row of firmware_tools.servos.factory.PROTOCOLS
+    protocol: str = "mit"  # the default: a row of firmware_tools.servos.factory.PROTOCOLS
+    # Per joint (12, order FL q1 ... RR q3): its protocol, and the field that set it (for
+    # errors); empty: every joint speaks ``protocol``.
+    joint_protocols: tuple[str, ...] = ()
+    protocol_fields: tuple[str, ...] = ()
+
+    def protocol_of(self, index: int) -> str:
+        """The protocol joint ``index`` speaks."""
+        return self.joint_protocols[index] if self.joint_protocols else self.protocol
+
+    def protocol_field(self, index: int) -> str:
+        """The field of the robot description that chose joint ``index``'s protocol."""
+        return self.protocol_fields[index] if self.protocol_fields else "servos.protocol"
+
+    @property
+    def protocols(self) -> tuple[str, ...]:
+        """The protocols the joints speak, in joint order of first use."""
+        return tuple(dict.fromkeys(self.protocol_of(i) for i in range(len(self.joints))))
+
+    @property
+    def mixed(self) -> bool:
+        """More than one protocol on the robot."""
+        return len(self.protocols) > 1
 
     def ids_on(self, channel: str) -> list[int]:
         return [i for ch, i in self.joints if ch == channel]
+
+    def joints_on(self, channel: str) -> list[int]:
+        """Indices of the joints on ``channel``."""
+        return [j for j, (ch, _) in enumerate(self.joints) if ch == channel]
 
     def joint_name(self, index: int) -> str:
         return f"{LEGS[index // 3]} {JOINTS[index % 3]}"
@@ -164,12 +244,17 @@ def servo_map_from_dict(data: Any, path: str | Path | None) -> ServoMap:
                 raise r.fail(f"{where}.{key}", "option names must be text (python-can options)")
         bitrate = r.integer(cfg.pop("bitrate", DEFAULT_BITRATE), f"{where}.bitrate", 10_000,
                             8_000_000)
-        channels[str(name)] = ServoChannel(str(name), bitrate, cfg)
+        ch_protocol = None
+        if "protocol" in cfg:  # the tool's, not python-can's
+            ch_protocol = r.string(cfg.pop("protocol"), f"{where}.protocol", max_len=64)
+        channels[str(name)] = ServoChannel(str(name), bitrate, cfg, ch_protocol)
     if not channels:
         raise r.fail("servos.channels", "needs at least one channel")
     joints_raw = r.mapping(r.key(sec, "joints", "servos"), "servos.joints")
     r.only_keys(joints_raw, LEGS, "servos.joints")
     joints: list[tuple[str, int]] = []
+    protocols: list[str] = []
+    fields: list[str] = []
     seen: dict[tuple[str, int], str] = {}
     for leg in LEGS:
         entries = r.key(joints_raw, leg, "servos.joints")
@@ -177,54 +262,129 @@ def servo_map_from_dict(data: Any, path: str | Path | None) -> ServoMap:
             raise r.fail(f"servos.joints.{leg}", "must list 3 [channel, id] pairs (q1, q2, q3)")
         for j, entry in enumerate(entries):
             where = f"servos.joints.{leg}[{j}]"
-            if not isinstance(entry, list) or len(entry) != 2:
-                raise r.fail(where, "must be [channel, CAN id]")
-            if not isinstance(entry[0], str):
+            ch, raw_id, joint_protocol = _joint_entry(r, entry, where)
+            if not isinstance(ch, str):
                 raise r.fail(where, f"channel must be a name from servos.channels, got "
-                             f"{entry[0]!r}"[:200])
-            ch = entry[0]
+                             f"{ch!r}"[:200])
             if ch not in channels:
                 raise r.fail(where, f"channel {ch!r} is not in servos.channels")
-            sid = r.integer(entry[1], where, 1, 0x7FF)
+            if joint_protocol is not None:
+                protocols.append(r.string(joint_protocol, f"{where}.protocol", max_len=64))
+                fields.append(f"{where}.protocol")
+            elif channels[ch].protocol is not None:
+                protocols.append(channels[ch].protocol)
+                fields.append(f"servos.channels.{ch}.protocol")
+            else:
+                protocols.append(protocol)
+                fields.append("servos.protocol")
+            sid = r.integer(raw_id, where, 1, 0x7FF)
             if sid == master:
                 raise r.fail(where, f"id {sid} is the master id")
             if (ch, sid) in seen:
                 raise r.fail(where, f"id {sid} on {ch} is already {seen[(ch, sid)]}")
             seen[(ch, sid)] = f"{leg} {JOINTS[j]}"
             joints.append((ch, sid))
-    return ServoMap(master, channels, tuple(joints), protocol)
+    if all(p == protocol for p in protocols):
+        return ServoMap(master, channels, tuple(joints), protocol)
+    return ServoMap(master, channels, tuple(joints), protocol, tuple(protocols), tuple(fields))
 
 
-def actuator_from_dict(data: Any, path: str | Path | None) -> ActuatorModel:
-    r = Reader(path)
-    sec = r.mapping(data, "actuator")
-    r.only_keys(sec, ("model", "position", "velocity", "kp", "kd", "torque", "run_kp",
-                      "run_kd", "damping_kd", "reply_timeout", "watchdog"), "actuator")
-    model_name = r.string(sec.get("model", "mit"), "actuator.model")
+_JOINT_FORMS = ("must be [channel, CAN id], [channel, CAN id, protocol] or "
+                "{channel: NAME, id: N, protocol: NAME}")
+
+
+def _joint_entry(r: Reader, entry: Any, where: str) -> tuple[Any, Any, Any]:
+    """(channel, id, protocol or None) of one ``servos.joints`` entry, in either form."""
+    if isinstance(entry, list) and len(entry) in (2, 3):
+        return entry[0], entry[1], entry[2] if len(entry) == 3 else None
+    if isinstance(entry, dict):
+        r.only_keys(entry, ("channel", "id", "protocol"), where)
+        return (r.key(entry, "channel", where), r.key(entry, "id", where),
+                entry.get("protocol"))
+    raise r.fail(where, _JOINT_FORMS)
+
+
+def _ranges_section(r: Reader, sec: Any, where: str, default_model: str
+                    ) -> tuple[str, ActuatorRanges]:
+    """(model name, ranges) of an actuator section or family entry: the model's row of
+    ACTUATOR_RANGES with the ranges given in the section instead."""
+    prefix = f"{where}." if where else ""
+    model_name = r.string(sec.get("model", default_model), f"{prefix}model")
     if model_name not in ACTUATOR_RANGES:
-        raise r.fail("actuator.model", f"unknown actuator model {model_name!r} (known: "
+        raise r.fail(f"{prefix}model", f"unknown actuator model {model_name!r} (known: "
                      f"{', '.join(ACTUATOR_RANGES)}); or give its ranges and leave it out")
-    base = ACTUATOR_RANGES[model_name]
     ranges = {}
-    for k in ("position", "velocity", "kp", "kd", "torque"):
+    for k in RANGE_FIELDS:
         if k in sec:
             b_lo, b_hi, unit = ACTUATOR_BOUNDS[k]
-            lo, hi = r.vector(sec[k], f"actuator.{k}", 2, lo=b_lo, hi=b_hi, unit=unit)
+            lo, hi = r.vector(sec[k], f"{prefix}{k}", 2, lo=b_lo, hi=b_hi, unit=unit)
             if not lo < hi:
-                raise r.fail(f"actuator.{k}", f"needs low < high, got [{lo}, {hi}]")
+                raise r.fail(f"{prefix}{k}", f"needs low < high, got [{lo}, {hi}]")
             ranges[k] = (lo, hi)
+    return model_name, replace(ACTUATOR_RANGES[model_name], **ranges)
+
+
+def _default_model(protocol: str) -> str:
+    """A protocol's own row of ACTUATOR_RANGES (its frames' ranges), else MIT's."""
+    return protocol if protocol in ACTUATOR_RANGES else "mit"
+
+
+def actuator_from_dict(data: Any, path: str | Path | None,
+                       servo_map: ServoMap | None = None) -> ActuatorModel:
+    """The actuator section; with the robot's ``servo_map``, the ranges of every protocol
+    family its joints speak (``model`` and the ranges for ``servos.protocol``'s joints,
+    ``families.NAME`` for the others)."""
+    r = Reader(path)
+    sec = r.mapping(data, "actuator")
+    r.only_keys(sec, ("model", *RANGE_FIELDS, "run_kp", "run_kd", "damping_kd",
+                      "reply_timeout", "watchdog", "families"), "actuator")
+    primary = servo_map.protocol if servo_map is not None else "mit"
+    used = servo_map.protocols if servo_map is not None else (primary,)
+    model_name, base = _ranges_section(r, sec, "actuator", _default_model(primary))
+    families: list[tuple[str, str, ActuatorRanges]] = []
+    if primary in used:
+        families.append((primary, model_name, base))
+    elif any(k in sec for k in ("model", *RANGE_FIELDS)):
+        given = "model" if "model" in sec else next(k for k in RANGE_FIELDS if k in sec)
+        raise r.fail(f"actuator.{given}", f"is for the joints of servos.protocol "
+                     f"{primary!r}, and no joint speaks it (they speak {', '.join(used)}): "
+                     f"give their ranges under actuator.families.NAME instead")
+    fam_raw = r.mapping(sec.get("families", {}) or {}, "actuator.families")
+    for name in fam_raw:
+        where = f"actuator.families.{name}"
+        if name == primary:
+            raise r.fail(where, f"{name!r} is servos.protocol: its ranges are actuator.model "
+                         "and the ranges above, not a family entry")
+        if name not in used:
+            raise r.fail(where, f"no joint speaks {name!r} (the joints speak "
+                         f"{', '.join(used)})")
+    for name in used:
+        if name == primary:
+            continue
+        entry = r.mapping(fam_raw.get(name, {}) or {}, f"actuator.families.{name}")
+        r.only_keys(entry, ("model", *RANGE_FIELDS), f"actuator.families.{name}")
+        families.append((name, *_ranges_section(r, entry, f"actuator.families.{name}",
+                                                _default_model(name))))
+    ranges = intersect_ranges([rng for _, _, rng in families])
+    for k in RANGE_FIELDS:
+        lo, hi = getattr(ranges, k)
+        if not lo < hi:
+            raise r.fail(f"actuator.{k}", f"the families' {k} ranges do not overlap "
+                         f"({', '.join(f'{n}: {list(getattr(g, k))}' for n, _, g in families)})")
     scalars = {}
     for k in ("run_kp", "run_kd", "damping_kd", "reply_timeout", "watchdog"):
         if k in sec:
             b_lo, b_hi, unit = ACTUATOR_BOUNDS[k]
             scalars[k] = r.number(sec[k], f"actuator.{k}", non_negative=True, lo=b_lo,
                                   hi=b_hi, unit=unit)
-    model = ActuatorModel(replace(base, **ranges), **scalars, model=model_name)
+    model = ActuatorModel(ranges, **scalars, model=model_name,
+                          families=tuple(families) if servo_map is not None else ())
     for name, value in (("run_kp", model.run_kp), ("run_kd", model.run_kd),
                         ("damping_kd", model.damping_kd)):
         rng = model.ranges.kp if name == "run_kp" else model.ranges.kd
         if not rng[0] <= value <= rng[1]:
-            raise r.fail(f"actuator.{name}", f"{value} outside the encodable range {list(rng)}")
+            raise r.fail(f"actuator.{name}", f"{value} outside the encodable range {list(rng)}"
+                         + (" (of every family)" if len(families) > 1 else ""))
     if model.reply_timeout <= 0:
         raise r.fail("actuator.reply_timeout", "must be > 0")
     if model.watchdog <= 0:

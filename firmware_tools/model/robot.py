@@ -162,7 +162,7 @@ class RobotDescription:
     @cached_property
     def actuator(self) -> ActuatorModel:
         """Encodable ranges and gains of the servos (defaults: the MIT protocol's)."""
-        return actuator_from_dict(self.extra.get("actuator", {}), self.source)
+        return actuator_from_dict(self.extra.get("actuator", {}), self.source, self.servo_map)
 
     @cached_property
     def sha256(self) -> str:

@@ -11,6 +11,11 @@ A cycle is two halves, :meth:`ServoBus.send` and :meth:`ServoBus.collect`, so
 that a fixed-rate loop can wait for the replies *as* its sleep to the next
 tick (the reply window is the whole period, and the loop's own work never
 waits on the bus); :meth:`ServoBus.cycle` is both with the actuator's timeout.
+
+A mixed robot (protocol per channel or per joint) is one ServoBus: each joint's frames
+are built by its own protocol, and a received frame is read by the protocols of the
+servos on its channel (an MIT reply is an 11-bit frame on the master id, a CyberGear
+one a 29-bit frame: they cannot be taken for one another).
 """
 
 from __future__ import annotations
@@ -26,6 +31,13 @@ import numpy as np
 from firmware_tools.io.errors import UserError
 from firmware_tools.model.hardware import ActuatorModel, ServoMap
 from firmware_tools.servos.base import BusCounters, CycleResult, RateError, Servos
+from firmware_tools.servos.errors import (
+    describe_error_frame,
+    error_number,
+    explain,
+    explain_open_error,
+    no_reply_checklist,
+)
 from firmware_tools.servos.load import ChannelLoad, bus_load, rate_problem
 from firmware_tools.servos.protocol import REPLY, UNKNOWN, Frame, ServoProtocol
 
@@ -74,14 +86,27 @@ class ServoBus(Servos):
         trace: CanTrace | None = None,
         protocol: ServoProtocol | None = None,
         clock: Callable[[], float] = time.perf_counter,
+        protocols: dict[str, ServoProtocol] | None = None,
     ) -> None:
         self.map = servo_map
         self.actuator = actuator
-        if protocol is None:  # the one the map names (servos.protocol), never silently MIT
-            from firmware_tools.servos.factory import protocol_class
+        if protocols is None:
+            if protocol is not None and not servo_map.mixed:
+                protocols = {servo_map.protocols[0]: protocol}
+            else:  # the ones the map names, never silently MIT
+                from firmware_tools.servos.factory import build_protocols
 
-            protocol = protocol_class(servo_map.protocol)(actuator.ranges, servo_map.master_id)
-        self.protocol = protocol
+                protocols = build_protocols(servo_map, actuator)
+        #: Protocol name -> protocol; per joint, the one it speaks; per channel, the ones
+        #: its servos speak (a received frame is read by these).
+        self.protocols = protocols
+        self.joint_protocol = [protocols[servo_map.protocol_of(j)]
+                               for j in range(len(servo_map.joints))]
+        self._channel_protocols = {
+            ch: list(dict.fromkeys(self.joint_protocol[j] for j in servo_map.joints_on(ch)))
+            for ch in servo_map.channels}
+        #: The protocol of a one-protocol robot (on a mixed robot: of the first joint).
+        self.protocol = self.joint_protocol[0]
         self.buses = buses
         self.trace = trace
         self.counters = BusCounters()
@@ -98,6 +123,10 @@ class ServoBus(Servos):
         self.stray = np.zeros(12, dtype=int)
         self.send_errors = 0
         self.last_send_error: str | None = None
+        #: Per channel: what the last error frames said (bus-off, error-passive, ...).
+        self.bus_errors: dict[str, list[str]] = {}
+        #: Per channel, the python-can interface it was opened with (None: its config's).
+        self.interfaces: dict[str, str | None] = {}
 
     @classmethod
     def open(
@@ -108,6 +137,7 @@ class ServoBus(Servos):
         channels: dict[str, Any] | None = None,
         trace: CanTrace | None = None,
         protocol: ServoProtocol | None = None,
+        protocols: dict[str, ServoProtocol] | None = None,
     ) -> ServoBus:
         """Open one python-can bus per channel of the map.
 
@@ -122,6 +152,7 @@ class ServoBus(Servos):
         variable cannot name two adapters), else the robot channel's own name.
         """
         buses: dict[str, can.BusABC] = {}
+        interfaces: dict[str, str | None] = {}
         single = len(servo_map.channels) == 1
         try:
             for name, ch in servo_map.channels.items():
@@ -132,12 +163,36 @@ class ServoBus(Servos):
                 channel = (channels or {}).get(name, kwargs.pop("channel", None))
                 if channel is None:
                     channel = _configured_channel(kwargs) if single else None
-                buses[name] = can.Bus(channel=name if channel is None else channel, **kwargs)
-        except (can.CanError, OSError, ValueError, ImportError) as exc:
+                kwargs["channel"] = name if channel is None else channel
+                interfaces[name] = kwargs.get("interface")
+                buses[name] = can.Bus(**kwargs)
+        except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
             for b in buses.values():
                 b.shutdown()
-            raise UserError(f"cannot open CAN channel {name!r}: {exc}") from None
-        return cls(servo_map, actuator, buses, trace, protocol)
+            raise UserError(explain_open_error(exc, name, kwargs)) from None
+        out = cls(servo_map, actuator, buses, trace, protocol, protocols=protocols)
+        out.interfaces = interfaces
+        return out
+
+    # ------------------------------------------------------------------ errors
+    def explained(self, exc: BaseException, channel: str) -> can.CanOperationError:
+        """``exc`` (a send or receive failure on ``channel``) as a ``CanOperationError``
+        whose text is one line with what it means and the fix (:mod:`.errors`)."""
+        ch = self.map.channels.get(channel)
+        bus = self.buses.get(channel)
+        adapter = getattr(bus, "channel", None) if bus is not None else None
+        text = explain(exc, channel, adapter if isinstance(adapter, str) else None,
+                       self.interfaces.get(channel), ch.bitrate if ch is not None else 1_000_000)
+        out = can.CanOperationError(text, error_number(exc) or -1)
+        out.explained = True  # type: ignore[attr-defined]
+        out.robot_channel = channel  # type: ignore[attr-defined]
+        return out
+
+    def _recv(self, ch: str, bus: can.BusABC, timeout: float) -> can.Message | None:
+        try:
+            return bus.recv(timeout)
+        except (can.CanError, OSError) as exc:
+            raise self.explained(exc, ch) from exc
 
     # ------------------------------------------------------------------ frames
     def _send(self, ch: str, frame: Frame) -> None:
@@ -152,7 +207,7 @@ class ServoBus(Servos):
     def _drain(self) -> None:
         """Drop (and count) frames left over from an earlier cycle."""
         for ch, bus in self.buses.items():
-            while (msg := bus.recv(0.0)) is not None:
+            while (msg := self._recv(ch, bus, 0.0)) is not None:
                 self._classify(ch, msg, None)
 
     def _classify(self, ch: str, msg: can.Message, pending: set[int] | None
@@ -162,19 +217,29 @@ class ServoBus(Servos):
             msg.channel = ch
             self.trace.record(msg)
         self.counters.received += 1
-        if msg.is_remote_frame or msg.is_error_frame:
+        if msg.is_error_frame:
+            self.counters.unknown += 1
+            self.bus_errors.setdefault(ch, []).append(describe_error_frame(msg))
+            del self.bus_errors[ch][:-8]  # the last few are enough to say what happens
+            return None
+        if msg.is_remote_frame:
             self.counters.unknown += 1
             return None
-        kind, rep = self.protocol.parse(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
-        if kind != REPLY or rep is None:
-            if kind == UNKNOWN:
-                self.counters.unknown += 1
-            else:
-                self.counters.malformed += 1
-            return None
-        joint = self._index.get((ch, rep.servo_id))
+        joint, rep, malformed = None, None, False
+        for proto in self._channel_protocols.get(ch, ()):
+            kind, got = proto.parse(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+            if kind == REPLY and got is not None:
+                j = self._index.get((ch, got.servo_id))
+                if j is not None and self.joint_protocol[j] is proto:
+                    joint, rep = j, got
+                    break
+            elif kind != UNKNOWN:
+                malformed = True
         if joint is None:
-            self.counters.unknown += 1
+            if malformed:
+                self.counters.malformed += 1
+            else:
+                self.counters.unknown += 1
             return None
         self.heard_from[joint] += 1
         if pending is None or joint not in pending:
@@ -224,7 +289,7 @@ class ServoBus(Servos):
         while (left := end - self.clock()) > 0:
             got = False
             for ch, bus in self.buses.items():
-                msg = bus.recv(min(left, 0.005) if len(self.buses) == 1 else 0.0)
+                msg = self._recv(ch, bus, min(left, 0.005) if len(self.buses) == 1 else 0.0)
                 if msg is not None:
                     got = True
                     self._classify(ch, msg, None)
@@ -247,7 +312,7 @@ class ServoBus(Servos):
             bus = self.buses[ch]
             while pending:
                 remaining = deadline - self.clock()
-                msg = bus.recv(max(0.0, remaining))
+                msg = self._recv(ch, bus, max(0.0, remaining))
                 if msg is None:
                     break
                 got = self._classify(ch, msg, pending)
@@ -279,40 +344,62 @@ class ServoBus(Servos):
         if one does not encode."""
         cols = [np.broadcast_to(np.asarray(v, dtype=float), (12,))
                 for v in (position, velocity, kp, kd, torque)]
-        cmd = self.protocol.command
-        frames = [(j, cmd(sid, float(cols[0][j]), float(cols[1][j]), float(cols[2][j]),
-                          float(cols[3][j]), float(cols[4][j])))
+        protos = self.joint_protocol
+        frames = [(j, protos[j].command(sid, float(cols[0][j]), float(cols[1][j]),
+                                        float(cols[2][j]), float(cols[3][j]), float(cols[4][j])))
                   for j, (_, sid) in enumerate(self.map.joints)]
         failed = self._send_frames(frames)
         if failed:
             # The setpoint stream is broken: the caller must stop (the runtime's safe
             # stop retries the exits until its deadline). The others were sent.
-            raise failed[0][1]
+            joint, exc = failed[0]
+            raise self.explained(exc, self.map.joints[joint][0]) from exc
 
     def read_positions(self) -> CycleResult:
         """Torque off (kp = kd = torque = 0): the servos go limp and report where they are."""
         return self.cycle(0.0)
 
-    def _special(self, build: Callable[[int], Frame], joints: Iterable[int]) -> CycleResult:
-        """A mode frame to each of ``joints``, and their replies; one the adapter refused
-        (send error) is reported missing, never raised: the caller retries the missing."""
-        return self._exchange([(j, build(self.map.joints[j][1])) for j in joints])
+    def _special(self, kind: str, joints: Iterable[int]) -> CycleResult:
+        """A mode frame (``kind``: enter, exit, zero) to each of ``joints`` in its own
+        protocol, and their replies; one the adapter refused (send error) is reported
+        missing, never raised: the caller retries the missing."""
+        return self._exchange([(j, getattr(self.joint_protocol[j], kind)(self.map.joints[j][1]))
+                               for j in joints])
 
     def enter_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult:
-        return self._special(self.protocol.enter, joints)
+        return self._special("enter", joints)
 
     def exit_motor_mode(self, joints: Iterable[int] = range(12)) -> CycleResult:
-        return self._special(self.protocol.exit, joints)
+        """Motor mode off: each family's own stop frame (MIT's exit, CyberGear's type 4)."""
+        return self._special("exit", joints)
 
     def set_zero(self, joints: Iterable[int] = range(12)) -> CycleResult:
-        return self._special(self.protocol.zero, joints)
+        return self._special("zero", joints)
 
-    def describe_faults(self, faults: int) -> list[str]:
-        return self.protocol.describe_faults(int(faults))
+    def describe_faults(self, faults: int, joint: int | None = None) -> list[str]:
+        """Names of the fault bits ``faults``: in ``joint``'s protocol; without a joint, in
+        the first of the bus's protocols that names any (MIT servos report none)."""
+        if joint is not None:
+            return self.joint_protocol[joint].describe_faults(int(faults))
+        for proto in self.protocols.values():
+            if names := proto.describe_faults(int(faults)):
+                return names
+        return []
+
+    def describe_missing(self, missing: Iterable[int]) -> str:
+        """The joints named (leg, joint, id, channel); for servos never heard from since the
+        bus opened, what to check (power, wiring, termination, bitrate, ids)."""
+        missing = list(missing)
+        text = super().describe_missing(missing)
+        never = [j for j in missing if self.heard_from[j] == 0]
+        if never:
+            text += f" — {no_reply_checklist(self.map, never, self.heard_from, self.bus_errors)}"
+        return text
 
     def load(self) -> list[ChannelLoad]:
-        """Each channel's bits per cycle and highest cycle rate, for this protocol."""
-        return bus_load(self.map, self.protocol.bits_per_servo())
+        """Each channel's bits per cycle and highest cycle rate, from the frames of the
+        protocols its own servos speak."""
+        return bus_load(self.map, [p.bits_per_servo() for p in self.joint_protocol])
 
     def check_rate(self, rate: float) -> None:
         problem = rate_problem(self.load(), rate)

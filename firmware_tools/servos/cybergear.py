@@ -381,7 +381,7 @@ class CyberGearProtocol(ServoProtocol):
             return (f"master_id {servo_map.master_id}: the CyberGear host id is one byte "
                     f"(0-255)")
         for i, (_, sid) in enumerate(servo_map.joints):
-            if sid > MAX_ID:
+            if sid > MAX_ID and servo_map.protocol_of(i) == CyberGearProtocol.name:
                 return (f"{servo_map.describe(i)}: CyberGear motor ids are one byte (1-255), "
                         f"got {sid}")
         return None
