@@ -199,3 +199,243 @@ def test_servos_command_on_the_virtual_bus(tmp_path):
     assert len(list(can.LogReader(str(log)))) == sent + received
     res = cli("servos", "--bus", "virtual", "--channel", "nope=x")
     assert res.returncode == 2 and "unknown robot channel" in res.stderr
+
+
+# ------------------------------------------------------------------ mixed robots
+
+MIXED_PATH = DEFAULT_ROBOT_PATH.parent / "robot-mixed.yaml"
+
+
+def mixed_data():
+    return yaml.safe_load(MIXED_PATH.read_text())
+
+
+def test_protocol_per_channel_and_per_joint_is_read_most_specific_first():
+    from firmware_tools.model.hardware import ACTUATOR_RANGES
+
+    robot = robot_from_dict(mixed_data(), MIXED_PATH)
+    m = robot.servo_map
+    assert m.protocol == "mit" and m.protocols == ("mit", "cybergear") and m.mixed
+    assert [m.protocol_of(j) for j in range(12)] == ["mit"] * 6 + ["cybergear"] * 6
+    assert m.protocol_field(7) == "servos.channels.can1.protocol"
+    assert "protocol" not in m.channels["can1"].options  # never passed to python-can
+    # each family its own ranges; the model's ranges are what every joint can carry
+    a = robot.actuator
+    assert a.ranges_for("mit") == ACTUATOR_RANGES["mit"]
+    assert a.ranges_for("cybergear") == ACTUATOR_RANGES["cybergear"]
+    assert a.ranges.torque == (-12.0, 12.0) and a.ranges.velocity == (-30.0, 30.0)
+    assert a.ranges.position == (-12.5, 12.5)  # MIT's ±12.5 within CyberGear's ±4π
+    # per joint: a third element, or the mapping form; the joint beats its channel
+    data = mixed_data()
+    data["servos"]["joints"]["FL"][2] = ["can0", 3, "cybergear"]
+    data["servos"]["joints"]["RR"][0] = {"channel": "can1", "id": 10, "protocol": "mit"}
+    data["servos"]["joints"]["RR"][1] = {"channel": "can1", "id": 11}
+    m = robot_from_dict(data, MIXED_PATH).servo_map
+    assert [m.protocol_of(j) for j in (2, 9, 10)] == ["cybergear", "mit", "cybergear"]
+    assert m.protocol_field(2) == "servos.joints.FL[2].protocol"
+    # a one-protocol robot keeps today's form: no per-joint tuple at all
+    one = robot_from_dict(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()), "one.yaml")
+    assert one.servo_map.joint_protocols == () and not one.servo_map.mixed
+    assert one.actuator.ranges == one.actuator.ranges_for("mit") == ACTUATOR_RANGES["mit"]
+
+
+def _edit(path: tuple, value):
+    data = mixed_data()
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    if value is _DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return data
+
+
+_DELETE = object()
+
+
+@pytest.mark.parametrize(("path", "value", "words"), [
+    (("servos", "joints", "FL", 0), ["can0"], r"servos\.joints\.FL\[0\]: must be \[channel, "
+     r"CAN id\], \[channel, CAN id, protocol\] or \{channel: NAME, id: N, protocol: NAME\}"),
+    (("servos", "joints", "FL", 0), ["can0", 1, "mit", 4], r"servos\.joints\.FL\[0\]: must be"),
+    (("servos", "joints", "FL", 0), {"channel": "can0", "id": 1, "proto": "mit"},
+     r"servos\.joints\.FL\[0\].*proto"),
+    (("servos", "joints", "FL", 0), {"id": 1}, r"servos\.joints\.FL\[0\]\.channel: missing"),
+    (("servos", "joints", "FL", 0), ["can0", 1, 7], r"servos\.joints\.FL\[0\]\.protocol: must "
+     "be a non-empty string"),
+    (("servos", "channels", "can1", "protocol"), "", r"servos\.channels\.can1\.protocol"),
+    (("actuator", "families"), {"canopen": {"model": "mit"}},
+     r"actuator\.families\.canopen: no joint speaks 'canopen' \(the joints speak mit, "
+     r"cybergear\)"),
+    (("actuator", "families"), {"mit": {}, "cybergear": {}},
+     r"actuator\.families\.mit: 'mit' is servos\.protocol"),
+    (("actuator", "families"), {"cybergear": {"model": "robstride-99"}},
+     r"actuator\.families\.cybergear\.model: unknown actuator model 'robstride-99'"),
+    (("actuator", "families"), {"cybergear": {"torque": [5, -5]}},
+     r"actuator\.families\.cybergear\.torque: needs low < high"),
+    (("actuator", "families"), {"cybergear": {"speed": [0, 1]}},
+     r"actuator\.families\.cybergear.*speed"),
+    (("actuator", "families"), {"cybergear": {"kp": [600, 700]}},
+     r"actuator\.kp: the families' kp ranges do not overlap \(mit: \[0\.0, 500\.0\], "
+     r"cybergear: \[600\.0, 700\.0\]\)"),
+    (("actuator", "run_kd"), 4.5, None),  # within both kd ranges: fine
+    (("actuator", "families"), {"cybergear": {"kd": [0, 4]}, }, None),
+])
+def test_mixed_robot_errors_name_the_field(path, value, words):
+    from firmware_tools.io.errors import FileFormatError
+
+    data = _edit(path, value)
+    if words is None:
+        robot_from_dict(data, MIXED_PATH)
+        return
+    with pytest.raises(FileFormatError, match=words) as err:
+        robot_from_dict(data, MIXED_PATH)
+    assert "\n" not in str(err.value) and str(MIXED_PATH) in str(err.value)
+
+
+def test_gains_must_fit_every_family_and_overrides_narrow_one_family():
+    from firmware_tools.io.errors import FileFormatError
+
+    data = _edit(("actuator", "families"), {"cybergear": {"model": "cybergear", "kd": [0, 0.4]}})
+    with pytest.raises(FileFormatError, match=r"actuator\.run_kd: 0\.5 outside the encodable "
+                       r"range \[0\.0, 0\.4\] \(of every family\)"):
+        robot_from_dict(data, MIXED_PATH)
+    data = _edit(("actuator", "families"), {"cybergear": {"model": "robstride-01",
+                                                          "torque": [-6, 6]}})
+    a = robot_from_dict(data, MIXED_PATH).actuator
+    assert a.model_for("cybergear") == "robstride-01" and a.model_for("mit") == "mit"
+    assert a.ranges_for("cybergear").torque == (-6.0, 6.0)
+    assert a.ranges_for("cybergear").velocity == (-44.0, 44.0)  # RS-01's
+    assert a.ranges_for("mit").torque == (-18.0, 18.0) and a.ranges.torque == (-6.0, 6.0)
+    # actuator.model is for servos.protocol's joints: refused when no joint speaks it
+    data = mixed_data()
+    data["servos"]["channels"]["can0"]["protocol"] = "cybergear"  # no joint speaks mit
+    data["actuator"] = {"model": "mit"}
+    with pytest.raises(FileFormatError, match=r"actuator\.model: is for the joints of "
+                       r"servos\.protocol 'mit', and no joint speaks it \(they speak "
+                       r"cybergear\)"):
+        robot_from_dict(data, MIXED_PATH)
+    data["actuator"] = {"families": {"cybergear": {"model": "robstride-02"}}}
+    assert robot_from_dict(data, MIXED_PATH).actuator.ranges_for("cybergear").velocity == (
+        -44.0, 44.0)
+
+
+def test_a_one_protocol_robot_without_a_model_takes_its_protocols_ranges():
+    """servos.protocol cybergear and no actuator.model: CyberGear's ranges (a CyberGear frame
+    read with MIT's ±18 N·m would be a different torque), not MIT's."""
+    from firmware_tools.model.hardware import ACTUATOR_RANGES
+
+    data = yaml.safe_load((DEFAULT_ROBOT_PATH.parent / "robot-cybergear.yaml").read_text())
+    del data["actuator"]["model"]
+    assert robot_from_dict(data, "cg.yaml").actuator.ranges == ACTUATOR_RANGES["cybergear"]
+
+
+def test_unknown_protocols_and_narrow_ids_name_the_joint_or_channel():
+    from firmware_tools.io.errors import FileFormatError
+    from firmware_tools.servos import factory
+
+    data = _edit(("servos", "joints", "RL", 2), ["can1", 9, "canopen"])
+    with pytest.raises(FileFormatError, match=r"servos\.joints\.RL\[2\]\.protocol: unknown "
+                       r"protocol 'canopen' \(known: cybergear, mit\)"):
+        factory.protocols_for(robot_from_dict(data, MIXED_PATH))
+    data = _edit(("servos", "channels", "can1", "protocol"), "canopen")
+    del data["actuator"]["families"]  # (else: "no joint speaks 'cybergear' (... canopen)")
+    with pytest.raises(FileFormatError, match=r"servos\.channels\.can1\.protocol: unknown "
+                       "protocol 'canopen'"):
+        factory.check_rate(robot_from_dict(data, MIXED_PATH), 100.0)
+    # ids beyond one byte: refused on a CyberGear joint, fine on an MIT one
+    data = _edit(("servos", "joints", "FL", 0), ["can0", 300])
+    factory.protocols_for(robot_from_dict(data, MIXED_PATH))
+    data = _edit(("servos", "joints", "RR", 2), ["can1", 300])
+    with pytest.raises(FileFormatError, match=r"servos: RR q3 \(id 300 on can1\).*one byte"):
+        factory.protocols_for(robot_from_dict(data, MIXED_PATH))
+
+
+def test_bus_load_per_channel_from_the_frames_used_there():
+    """can0: 6 MIT servos x (135 + 115) = 1500 bits, 1e6 / 1500 = 667 Hz; can1: 6 CyberGear
+    servos x (160 + 160) = 1920 bits, 521 Hz. One channel with 9 MIT and 3 CyberGear joints:
+    9 x 250 + 3 x 320 = 3210 bits, 311 Hz."""
+    from firmware_tools.servos import factory
+
+    robot = robot_from_dict(mixed_data(), MIXED_PATH)
+    loads = {ld.channel: ld for ld in bus_load(
+        robot.servo_map, factory.joint_bits(robot.servo_map, factory.protocols_for(robot)))}
+    assert (loads["can0"].bits_per_cycle, loads["can0"].protocols) == (1500, ("mit",))
+    assert (loads["can1"].bits_per_cycle, loads["can1"].protocols) == (1920, ("cybergear",))
+    assert int(loads["can1"].max_rate) == 520 and round(loads["can0"].max_rate) == 667
+    factory.check_rate(robot, 520.0)
+    with pytest.raises(Exception, match=r"channel can1 carries at most 521 Hz \(6 cybergear "
+                       r"servos, 1920 bits per cycle"):
+        factory.check_rate(robot, 600.0)
+    one = one_channel_mixed()
+    (ld,) = bus_load(one.servo_map, factory.joint_bits(one.servo_map,
+                                                       factory.protocols_for(one)))
+    assert ld.bits_per_cycle == 3210 and ld.protocols == ("mit", "cybergear")
+    with pytest.raises(ValueError, match="3 figures for 12 joints"):
+        bus_load(one.servo_map, [1, 2, 3])
+
+
+def one_channel_mixed():
+    """All 12 on can0: MIT, but the rear right leg's three CyberGear, set per joint."""
+    data = mixed_data()
+    data["servos"]["channels"] = {"can0": {"bitrate": 1000000}}
+    for leg, base in (("FL", 1), ("FR", 4), ("RL", 7)):
+        data["servos"]["joints"][leg] = [["can0", base + j] for j in range(3)]
+    data["servos"]["joints"]["RR"] = [["can0", 10, "cybergear"],
+                                      {"channel": "can0", "id": 11, "protocol": "cybergear"},
+                                      ["can0", 12, "cybergear"]]
+    return robot_from_dict(data, "one-channel-mixed.yaml")
+
+
+@pytest.mark.parametrize("make", ["two channels", "one channel"])
+def test_a_mixed_robot_on_the_emulator_speaks_each_joints_protocol(make, tmp_path):
+    """Each servo answers its own family's frames only; the bus reads both families' replies
+    on one channel or two; enter, command and exit reach all 12."""
+    from firmware_tools.servos import cybergear as cg
+    from firmware_tools.servos import factory
+    from hil.emulator import CyberGearFamily, MitFamily
+
+    robot = robot_from_dict(mixed_data(), MIXED_PATH) if make == "two channels" \
+        else one_channel_mixed()
+    cg_joints = [j for j in range(12) if robot.servo_map.protocol_of(j) == "cybergear"]
+    mounting = random_mounting(np.random.default_rng(4), robot)
+    trace = CanTrace(tmp_path / "t.log")
+    with EmulatedRobot(robot.servo_map, robot.actuator, mounting) as emu:
+        assert [type(f) for f in emu.joint_family] == [
+            CyberGearFamily if j in cg_joints else MitFamily for j in range(12)]
+        with factory.open_can(robot, interface="virtual", channels=emu.bus_channels(),
+                              trace=trace) as bus:
+            res, _ = settled(bus, 3)
+            assert res.complete, res.missing
+            np.testing.assert_allclose(res.position, mounting.to_raw(
+                emu.model_angles()).reshape(12), atol=ACT_STEP)
+            assert np.isnan(res.temperature[0]) and np.isfinite(res.temperature[cg_joints]).all()
+            bus.enter_motor_mode()
+            wait_for(lambda: all(emu.in_motor_mode()))
+            target = mounting.to_raw(np.full((4, 3), 0.2)).reshape(12)
+            for _ in range(150):
+                bus.cycle(target, 0.0, 20.0, 0.5, 0.0)
+                time.sleep(0.002)
+            np.testing.assert_allclose(emu.model_angles(), 0.2, atol=5e-3)
+            bus.exit_motor_mode()
+            wait_for(lambda: not any(emu.in_motor_mode()))
+            assert bus.counters.malformed == 0
+        trace.close()
+    frames = list(can.LogReader(str(tmp_path / "t.log")))
+    for m in frames:
+        if m.is_extended_id:  # 29-bit frames go to or come from CyberGear joints only
+            kind, a, b = cg.split_id(m.arbitration_id)
+            sid = b if kind != cg.FEEDBACK else a & 0xFF
+            joint = robot.servo_map.joints.index((m.channel, sid))
+            assert joint in cg_joints
+        elif m.arbitration_id:  # an 11-bit command: to an MIT joint
+            assert robot.servo_map.joints.index((m.channel, m.arbitration_id)) not in cg_joints
+    stops = {(m.channel, m.arbitration_id & 0xFF) for m in frames
+             if m.is_extended_id and cg.split_id(m.arbitration_id)[0] == cg.STOP}
+    assert stops == {robot.servo_map.joints[j] for j in cg_joints}  # type 4 to CyberGear only
+    exits = {(m.channel, m.arbitration_id) for m in frames if not m.is_extended_id
+             and bytes(m.data) == bytes.fromhex("fffffffffffffffd")}
+    assert exits == {robot.servo_map.joints[j] for j in range(12) if j not in cg_joints}
+
+
+ACT_STEP = 4 * np.pi * 2 / 65535 + 1e-9  # one 16-bit position step of the wider range (±4π)
