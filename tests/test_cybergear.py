@@ -27,7 +27,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import firmware_tools.servos as servos_pkg
-from firmware_tools.calibration.file import random_mounting
+from firmware_tools.calibration.file import load_calibration, random_mounting
 from firmware_tools.io.errors import FileFormatError
 from firmware_tools.io.paths import packaged
 from firmware_tools.model.gait import load_gait
@@ -553,3 +553,97 @@ def test_servos_command_on_the_emulated_cybergear_robot(tmp_path):
     res = _cli("servos", "--robot", str(ROBOT_PATH), "--bus", "virtual", "--rate", "300",
                cwd=tmp_path)
     assert "115% at 300 Hz (max 260 Hz) TOO SLOW" in res.stdout  # 3840 x 300 / 1e6 = 1.152
+
+
+# ------------------------------------------------------------------ a mixed robot
+
+MIXED_PATH = packaged("robot-mixed.yaml")
+MIT_DBC = Path(servos_pkg.__file__).parent / "mit_cheetah.dbc"
+MIT_EXIT = bytes.fromhex("fffffffffffffffd")
+
+
+def _decode_trace_per_channel(path):
+    """Every frame of a mixed robot's trace decoded with its channel's own DBC: can0 (FL, FR)
+    with the MIT one, can1 (RL, RR) with the CyberGear one. Returns {channel: {name: n}}."""
+    dbcs = {"can0": cantools.database.load_file(MIT_DBC),
+            "can1": cantools.database.load_file(DBC)}
+    seen: dict[str, dict[str, int]] = {"can0": {}, "can1": {}}
+    for m in can.LogReader(str(path)):
+        assert m.is_extended_id == (m.channel == "can1"), m  # 11-bit on can0, 29-bit on can1
+        key = cg.dbc_key(m.arbitration_id) if m.is_extended_id else m.arbitration_id
+        msg = dbcs[m.channel].get_message_by_frame_id(key)
+        msg.decode(bytes(m.data))
+        seen[m.channel][msg.name] = seen[m.channel].get(msg.name, 0) + 1
+    return seen
+
+
+def test_mixed_robot_servos_calibrate_and_run_through_the_cli(tmp_path):
+    """FL/FR on MIT servos (can0), RL/RR on CyberGear servos (can1), emulated: `servos`,
+    `calibrate` and `run` unchanged; each channel's trace decodes with its own DBC; the run
+    ends with MIT exit frames on can0 and CyberGear type 4 stops on can1."""
+    robot = load_robot(MIXED_PATH)
+    truth = tmp_path / "truth.yaml"
+    random_mounting(np.random.default_rng(7), robot).save(truth)
+    res = _cli("servos", "--robot", str(MIXED_PATH), "--bus", "virtual", "--emulator-truth",
+               str(truth), "--can-log", str(tmp_path / "servos.log"), cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    # can0: 6 x (135 + 115) = 1500 bits, 667 Hz; can1: 6 x (160 + 160) = 1920 bits, 521 Hz
+    assert "channel can0: 6 servos, 1500 bits/cycle" in res.stdout and "max 667 Hz" in res.stdout
+    assert "channel can1: 6 servos, 1920 bits/cycle" in res.stdout and "max 521 Hz" in res.stdout
+    rows = {ln[:5]: ln for ln in res.stdout.splitlines() if ln[:2] in ("FL", "FR", "RL", "RR")}
+    assert "25.0" in rows["RL q1"] and "—" in rows["FL q1"].split("N·m")[-1]  # °C: CyberGear's
+    seen = _decode_trace_per_channel(tmp_path / "servos.log")
+    assert set(seen["can0"]) == {f"Command_{i}" for i in range(1, 7)} | {"Reply"}
+    assert set(seen["can1"]) == ({f"Control_{i}" for i in range(7, 13)}
+                                 | {f"Feedback_{i}" for i in range(7, 13)})
+
+    cal = tmp_path / "C.yaml"
+    res = _cli("calibrate", "--robot", str(MIXED_PATH), "--bus", "virtual", "--emulator-truth",
+               str(truth), "--out", str(cal), cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    got, want = load_calibration(cal, robot), load_calibration(truth)
+    assert np.array_equal(got.sign, want.sign) and np.abs(got.offset - want.offset).max() < 0.002
+
+    res = _cli("run", str(packaged("trot-sprint.yaml")), "--robot", str(MIXED_PATH), "--bus",
+               "virtual", "--emulator-truth", str(truth), "--calibration", str(cal),
+               "--cycles", "1", "--can-log", str(tmp_path / "run.log"), cwd=tmp_path)
+    assert res.returncode == EXIT_OK, res.stdout + res.stderr
+    assert "controlled stop (completed 1 cycles)" in res.stdout
+    seen = _decode_trace_per_channel(tmp_path / "run.log")
+    assert {"Enable_7", "Stop_12", "Control_9", "Feedback_10"} <= set(seen["can1"])
+    frames = list(can.LogReader(str(tmp_path / "run.log")))
+    exits = {m.arbitration_id for m in frames if m.channel == "can0" and not m.is_rx
+             and bytes(m.data) == MIT_EXIT}
+    stops = {m.arbitration_id & 0xFF for m in frames if m.channel == "can1"
+             and cg.split_id(m.arbitration_id)[0] == cg.STOP}
+    assert exits == set(range(1, 7)) and stops == set(range(7, 13))
+
+
+def test_dead_servo_on_a_mixed_robot_is_a_safe_stop_in_each_familys_frames():
+    """A CyberGear servo (RL q2, id 8 on can1) goes silent mid-run: the safe stop damps, then
+    tells every servo to stop in its own family's frames."""
+    from firmware_tools.runtime.loop import EXIT_FAULT
+
+    robot = load_robot(MIXED_PATH)
+    gait = load_gait(packaged("trot-sprint.yaml"), robot)
+    mounting = random_mounting(np.random.default_rng(6), robot)
+    with tempfile.TemporaryDirectory() as tmp:
+        trace_path = Path(tmp) / "trace.log"
+        trace = CanTrace(trace_path)
+        with EmulatedRobot(robot.servo_map, robot.actuator, mounting) as emu:
+            with factory.open_can(robot, interface="virtual", channels=emu.bus_channels(),
+                                  trace=trace) as bus:
+                summary = Runtime(gait, robot, mounting, bus, RuntimeSettings(cycles=20),
+                                  _KillAt(emu, 60, 7)).run()
+            trace.close()
+            _wait_for(lambda: not any(emu.in_motor_mode()[j] for j in range(12) if j != 7))
+        frames = list(can.LogReader(str(trace_path)))
+    assert summary.exit_code == EXIT_FAULT
+    assert any("RL q2 (id 8 on can1)" in f for f in summary.faults), summary.faults
+    exits = {m.arbitration_id for m in frames if m.channel == "can0" and not m.is_rx
+             and bytes(m.data) == MIT_EXIT}
+    stops = {m.arbitration_id & 0xFF for m in frames if m.channel == "can1"
+             and cg.split_id(m.arbitration_id)[0] == cg.STOP}
+    assert exits == set(range(1, 7)) and stops == set(range(7, 13))
+    # no frame crossed families: nothing 29-bit on can0, nothing 11-bit on can1
+    assert all(m.is_extended_id == (m.channel == "can1") for m in frames)
