@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +22,12 @@ from firmware_tools.model.robot import RobotDescription
 from firmware_tools.servos.canbus import CanTrace, ServoBus
 from firmware_tools.servos.errors import explain, is_bus_error
 from firmware_tools.servos.factory import open_can
+
+# python-can logs what it is about to raise (e.g. "Could not access SocketCAN device") and
+# warns at import about optional modules; with no handler, Python prints those on stderr
+# beside the tool's own one-line explanation of the same failure. A null handler on its
+# logger keeps them out (a user who configures logging still gets them).
+logging.getLogger("can").addHandler(logging.NullHandler())
 
 
 def add_bus_options(p: argparse.ArgumentParser) -> None:

@@ -104,9 +104,21 @@ def explain(exc: BaseException, name: str, adapter: Any = None, interface: Any =
         if "Unknown interface" in text or "not supported" in text:
             return (f"{verb} {where}: python-can has no interface {interface!r}: use one of "
                     f"{SUGGESTED} (python-can's interface names; docs/HARDWARE.md §1)")
-        need = NEEDS.get(str(interface), "the adapter's driver library")
-        return (f"{verb} {where}: {iface} is not installed or cannot load ({text}): install "
-                f"{need}, or choose another --interface ({SUGGESTED})")
+        return _not_installed(verb, where, iface, interface, text)
+    if re.search(r"library not found|not installed|cannot load|could not be loaded|"
+                 r"No module named", text, re.IGNORECASE):
+        return _not_installed(verb, where, iface, interface, text)
+    return _by_errno(exc, code, text, verb, where, dev, name, interface, bitrate)
+
+
+def _not_installed(verb: str, where: str, iface: str, interface: Any, text: str) -> str:
+    need = NEEDS.get(str(interface), "the adapter's driver library")
+    return (f"{verb} {where}: {iface} is not installed or cannot load ({text}): install "
+            f"{need}, or choose another --interface ({SUGGESTED})")
+
+
+def _by_errno(exc: BaseException, code: int | None, text: str, verb: str, where: str,
+              dev: str, name: str, interface: Any, bitrate: int) -> str:
     if code in _NO_FAMILY:
         return (f"{verb} {where}: this system has no SocketCAN ([Errno {code}] address family "
                 "not supported: a container, WSL or a kernel without CAN): load it with `sudo "
