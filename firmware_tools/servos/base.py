@@ -88,8 +88,9 @@ class Servos(ABC):
         self.send(position, velocity, kp, kd, torque)
         return self.collect()
 
-    def describe_faults(self, faults: int) -> list[str]:
-        """Names of the fault bits a servo reported (none by default)."""
+    def describe_faults(self, faults: int, joint: int | None = None) -> list[str]:
+        """Names of the fault bits a servo reported (none by default); ``joint``: whose, on
+        a transport whose joints speak different protocols (their bits differ)."""
         return []
 
     def describe_missing(self, missing: Iterable[int]) -> str:
