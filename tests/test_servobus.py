@@ -439,3 +439,29 @@ def test_a_mixed_robot_on_the_emulator_speaks_each_joints_protocol(make, tmp_pat
 
 
 ACT_STEP = 4 * np.pi * 2 / 65535 + 1e-9  # one 16-bit position step of the wider range (±4π)
+
+
+def test_a_mixed_bus_names_faults_in_each_joints_protocol_and_loads_each_channel():
+    from firmware_tools.servos import cybergear as cg
+    from firmware_tools.servos.mit import MitProtocol
+
+    robot = robot_from_dict(mixed_data(), MIXED_PATH)
+    bus = ServoBus(robot.servo_map, robot.actuator, {})  # no factory: built from the map
+    assert [type(p) for p in bus.joint_protocol] == [MitProtocol] * 6 + [
+        cg.CyberGearProtocol] * 6
+    assert bus.joint_protocol[7].ranges.torque == (-12.0, 12.0)  # CyberGear's own ranges
+    assert bus.joint_protocol[0].ranges.torque == (-18.0, 18.0)  # MIT's
+    assert bus.describe_faults(cg.UNCALIBRATED, joint=7) == ["not calibrated"]
+    assert bus.describe_faults(cg.UNCALIBRATED, joint=0) == []  # MIT servos report none
+    assert bus.describe_faults(cg.UNCALIBRATED) == ["not calibrated"]  # whoever names it
+    assert [(ld.channel, ld.bits_per_cycle) for ld in bus.load()] == [("can0", 1500),
+                                                                      ("can1", 1920)]
+    bus.check_rate(520.0)
+    with pytest.raises(Exception, match="channel can1 carries at most 521 Hz"):
+        bus.check_rate(530.0)
+    # a CyberGear command is refused with CyberGear's range, an MIT one with MIT's
+    from firmware_tools.servos.base import SetpointError
+
+    with pytest.raises(SetpointError, match="torque 13"):
+        bus.send(np.zeros(12), 0.0, 0.0, 0.0, np.r_[np.zeros(6), np.full(6, 13.0)])
+    bus.buses = {}
