@@ -296,5 +296,20 @@ def test_error_frames_are_named_by_their_class():
 
 def test_a_file_error_is_not_taken_for_a_bus_error():
     """Only the bus's errnos are explained as bus failures; anything else keeps its text."""
+    from firmware_tools.servos.errors import is_bus_error
+
     line = explain(OSError(errno.ENOSPC, "No space left on device"), "can0")
     assert "No space left on device" in line and "transmit" not in line
+    for exc in (FileNotFoundError(errno.ENOENT, "No such file"), PermissionError(
+            errno.EACCES, "Permission denied"), BrokenPipeError(errno.EPIPE, "Broken pipe")):
+        assert not is_bus_error(exc)  # a file's error inside a bus session keeps its own
+    assert is_bus_error(OSError(errno.ENOBUFS, "No buffer space available"))
+    assert is_bus_error(can.CanOperationError("Failed to transmit", errno.EACCES))
+
+
+def test_a_bare_oserror_from_a_bus_in_use_is_explained(monkeypatch, capsys):
+    """hil/faults-style adapters raise OSError(ENOBUFS) themselves: explained as well."""
+    monkeypatch.setattr(can, "Bus", fake(send_error=OSError(errno.ENOBUFS,
+                                                             "No buffer space available")))
+    line = one_line(capsys, ["servos", "--interface", "socketcan"], EXIT_USER_ERROR)
+    assert "error on CAN channel 'can0': the transmit queue is full" in line

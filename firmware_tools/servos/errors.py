@@ -40,8 +40,9 @@ _NO_DEVICE = {errno.ENODEV, errno.ENXIO, errno.ENOENT}
 _PERMISSION = {errno.EPERM, errno.EACCES}
 _NO_FAMILY = {errno.EAFNOSUPPORT, errno.EPROTONOSUPPORT}
 _QUEUE_FULL = {errno.ENOBUFS}
-#: errnos that mean the bus (not a file, not stdout) failed.
-BUS_ERRNOS = _DOWN | _NO_DEVICE | _PERMISSION | _NO_FAMILY | _QUEUE_FULL | {errno.ENETUNREACH}
+#: errnos of a bare OSError that can only mean the bus failed (not a file: no ENOENT,
+#: EACCES or EPERM here; python-can wraps its send and receive errors in CanError anyway).
+BUS_ERRNOS = _DOWN | _NO_FAMILY | _QUEUE_FULL | {errno.ENODEV, errno.ENXIO, errno.ENETUNREACH}
 
 _BUS_OFF = re.compile(r"bus[- _]?off|BUSOFF", re.IGNORECASE)
 _PASSIVE = re.compile(r"error[- _]?passive|BUSHEAVY|BUS_HEAVY|bus heavy|error warning|BUSLIGHT",
