@@ -201,6 +201,8 @@ SEND_FAILURES = [
                   "link show can0"], id="ENOBUFS"),
     pytest.param({"send_error": can.CanOperationError("Transmit buffer full")},
                  ["transmit queue is full"], id="buffer-full"),
+    pytest.param({"send_error": can.CanTimeoutError("Transmit timeout")},
+                 ["transmit queue is full: no node acknowledges"], id="send-timeout"),
     pytest.param({"send_error": can.CanOperationError("Failed to transmit: Network is down",
                                                       error_code=errno.ENETDOWN)},
                  ["'can0' is down", "sudo ip link set can0 up type can bitrate 1000000"],

@@ -142,7 +142,8 @@ def _by_errno(exc: BaseException, code: int | None, text: str, verb: str, where:
                 "join the dialout group (`sudo usermod -aG dialout $USER`, then log in "
                 "again); for a USB adapter (gs_usb, pcan) add a udev rule for it; `ip link` "
                 "itself needs sudo (docs/HARDWARE.md §1)")
-    if code in _QUEUE_FULL or "Transmit buffer full" in text:
+    if code in _QUEUE_FULL or "Transmit buffer full" in text or isinstance(
+            exc, can.CanTimeoutError):  # a send that timed out: nobody took the frame
         return (f"{verb} {where}: the transmit queue is full: no node acknowledges the frames "
                 "(servos without power or not connected, no 120 Ω termination, or a bitrate "
                 f"other than the servos' {bitrate} bit/s): check the wiring and power, and "
