@@ -26,6 +26,7 @@ from firmware_tools.calibration.jig import Jig
 from firmware_tools.io.errors import UserError
 from firmware_tools.model import kinematics
 from firmware_tools.model.robot import RobotDescription
+from firmware_tools.servos.base import read_answering
 from firmware_tools.servos.canbus import ServoBus
 
 SIGN_COMBINATIONS = np.array(list(itertools.product((1, -1), repeat=3)))  # (8, 3)
@@ -80,12 +81,7 @@ def _read_window(bus: ServoBus, operator: Operator, settings: CalibrationSetting
         if i:
             operator.between_samples()
             time.sleep(settings.sample_interval)
-        res = bus.read_positions()
-        for attempt in range(settings.retries):  # a lost frame is not a dead servo
-            if not res.missing:
-                break
-            time.sleep(0.005 * 3**attempt)  # spread the retries: a stall is not a dead servo
-            res = bus.read_positions()
+        res = read_answering(bus, settings.retries)  # a lost frame is not a dead servo
         if res.missing:
             raise CalibrationRefused(f"no reply from {bus.describe_missing(res.missing)} "
                                      f"while sampling {what}: check the wiring and power")

@@ -23,6 +23,7 @@ from firmware_tools.cli._bus import add_bus_options, open_bus
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
 from firmware_tools.model.robot import RobotDescription, load_robot
+from firmware_tools.servos.base import read_answering
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -145,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
                             "legs from; calibrate all legs first")
         previous = load_calibration(out, robot)
     with open_bus(args, robot) as s:
-        ping = s.bus.read_positions()
+        ping = read_answering(s.bus)  # a frame lost under load is not a dead servo
         if ping.missing:
             s.bus.exit_motor_mode()
             print(f"no reply from: {s.bus.describe_missing(ping.missing)}")

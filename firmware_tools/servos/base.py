@@ -98,3 +98,18 @@ class Servos(ABC):
 
     def close(self) -> None:  # noqa: B027 - by default nothing to release
         """Release the transport."""
+
+
+def read_answering(servos: Servos, retries: int = 3) -> CycleResult:
+    """A torque-off read of every servo, asked again (up to ``retries`` times, spaced 5,
+    15, 45 ms) while some did not answer: a frame lost to a busy host is not a dead servo.
+    The result still lists the servos that never answered."""
+    import time
+
+    res = servos.read_positions()
+    for attempt in range(retries):
+        if not res.missing:
+            break
+        time.sleep(0.005 * 3**attempt)
+        res = servos.read_positions()
+    return res
