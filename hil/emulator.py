@@ -304,9 +304,16 @@ class EmulatedRobot:
         self._threads: list[threading.Thread] = []
         self._buses: dict[str, can.BusABC] = {}
         self._running = False
-        self.set_model_angles(np.tile(initial_pose, (4, 1)))  # legs folded, limp
+        self.rest_pose = np.tile(np.asarray(initial_pose, dtype=float), (4, 1))
+        self.rest()
 
     # ------------------------------------------------------------ the world
+    def rest(self) -> None:
+        """The robot set down at rest on its four feet: every joint at the rest pose (legs
+        folded, the four feet on one plane below the hips: the pose the runtime's pre-flight
+        feet test expects before a run), limp."""
+        self.set_model_angles(self.rest_pose)
+
     def set_model_angles(self, q: np.ndarray, legs: list[int] | None = None) -> None:
         """Place joints by hand (limp legs): model angles (4, 3); only ``legs`` if given."""
         raw = self.mounting.to_raw(np.asarray(q, dtype=float)).reshape(12)

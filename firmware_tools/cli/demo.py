@@ -108,11 +108,12 @@ def run(args: argparse.Namespace) -> int:
             gait = resolve(name, store, robot)
             rec = RunRecorder(out / f"{name}.rrd", robot, gait, 200.0)
             trace = CanTrace(out / f"{name}.log")
+            emu.rest()  # set down at rest on its four feet, as a run's pre-flight expects
             try:
                 with ServoBus.open(robot.servo_map, robot.actuator, interface="virtual",
                                    channels=channels, trace=trace) as bus:
                     rt = Runtime(gait, robot, result.calibration, bus,
-                                 RuntimeSettings(cycles=args.cycles), rec)
+                                 RuntimeSettings(cycles=args.cycles), rec, feet_check=True)
                     rt.bounds = emulated_bounds(rt.bounds)  # servos in this process
                     summary = rt.run()
             finally:

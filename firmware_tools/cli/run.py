@@ -25,7 +25,9 @@ from firmware_tools.servos.factory import check_rate
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = command_parser(sub, "run",
-        description="Pre-flight (bus capacity, every servo answers, calibration), move to the "
+        description="The robot must rest on its four feet on the floor (or hang with its "
+        "four legs alike): pre-flight (bus capacity, every servo answers, calibration, the "
+        "feet where FK of the readings puts them: below the hips, on one plane), move to the "
         "start pose, run the gait at a fixed rate, stop with four feet down. Ctrl-C stops at "
         "the next point with four feet down; a second Ctrl-C, SIGTERM, SIGHUP or SIGQUIT "
         "stops at once (damping, then motor mode off). Exit 0 on a complete run or a "
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         recorder = RunRecorder(args.log, robot, gait, args.rate)
     try:
         with open_bus(args, robot) as s:
-            rt = Runtime(gait, robot, cal, s.bus, settings, recorder)
+            rt = Runtime(gait, robot, cal, s.bus, settings, recorder, feet_check=True)
             if s.emulator is not None:  # servos in this process: judged as such
                 rt.bounds = emulated_bounds(rt.bounds)
             if sys.stderr.isatty():
@@ -169,7 +171,8 @@ def _with_signals(rt: Runtime):  # noqa: ANN202
         if sig is not None:
             old[sig] = signal.signal(sig, on_abort)
     try:
-        _report(f"running {rt.gait.name!r} at {rt.s.rate:g} Hz")
+        _report(f"running {rt.gait.name!r} at {rt.s.rate:g} Hz (the robot resting on its "
+                "four feet: pre-flight checks them against the calibration)")
         return rt.run()
     finally:
         for sig, handler in old.items():

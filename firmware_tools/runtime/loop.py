@@ -54,6 +54,8 @@ from firmware_tools.model.robot import GROUP, RobotDescription
 from firmware_tools.runtime.plausibility import (
     CalibrationRefused,
     check_calibration,
+    check_feet,
+    check_feet_at_start,
     check_rate_against_watchdog,
     plan_start,
     start_bounds,
@@ -111,8 +113,13 @@ class Runtime:
                  bus: Servos, settings: RuntimeSettings | None = None,
                  recorder: Recorder | None = None,
                  clock: Callable[[], float] = time.perf_counter,
-                 realtime: bool = True) -> None:
+                 realtime: bool = True, feet_check: bool = False) -> None:
         self.gait = gait
+        # The robot rests on its four feet on a floor before the run (the real robot, the
+        # emulated one): pre-flight runs the feet test (plausibility.check_feet) before
+        # anything moves and again at the start pose. Off where the transport places the
+        # robot itself (the physics starts it at the gait's start pose).
+        self.feet_check = feet_check
         self.robot = robot
         self.cal = calibration
         self.bus = bus
@@ -199,6 +206,8 @@ class Runtime:
             raise PreflightError(f"no reply from {self.bus.describe_missing(res.missing)}")
         try:
             plan = plan_start(res.position, self.cal, self.robot, self._start_pose())
+            if self.feet_check:
+                check_feet(plan.q_now, self.robot, self.bounds)
         except PreflightError:
             self._limp()
             raise
@@ -364,6 +373,11 @@ class Runtime:
             engine = GaitEngine(self.gait.rp, self.gait.sync)
             start = self._start_pose()
             self._move_to(q_now, start)
+            if self.feet_check:
+                try:
+                    check_feet_at_start(self._fb, start, self.robot, self.bounds)
+                except PreflightError as exc:
+                    raise SafetyFault(f"pre-flight at the start pose: {exc}") from None
             self.rec.event(self.clock() - self._t0, "at start pose, four feet down")
             self._run_gait(engine, start.copy())
             summ.stop = summ.stop or "completed"

@@ -13,6 +13,18 @@ position range and its optional ``runtime`` section::
     runtime:
       limit_margin: 0.05     # rad a reading may lie outside the joint limits (default)
       max_start_move: 1.5    # rad a joint may travel to the start pose (default)
+      preflight_feet_tol: 0.01  # m: the feet test below (default 1 cm, at most 0.1 m)
+
+The feet test (:func:`check_feet`): readings through the calibration are all the runtime
+knows, so the check is physical. Before any motion the robot rests on its four feet on
+the floor (or hangs with four legs alike), so the feet that forward kinematics puts at
+the calibrated readings must lie below their hips and on one common plane, within
+``preflight_feet_tol``. A calibration made for another mounting (a sign flipped, an
+offset off by a few tenths of a radian) puts some foot off that plane and is refused
+before motor mode; after the start move the feet must be where FK puts them at the
+start pose (:func:`check_feet_at_start`). What it cannot see: an offset of a hip joint
+q1 (it turns the foot about a vertical axis, on the plane), and errors the four legs
+share alike (the plane tilts with them).
 """
 
 from __future__ import annotations
@@ -27,11 +39,14 @@ from firmware_tools import JOINTS, LEGS
 from firmware_tools.calibration.file import Calibration
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.schema import Reader
+from firmware_tools.model import kinematics
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.supervisor import PreflightError
 
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 DEFAULT_MAX_START_MOVE = 1.5  # rad
+DEFAULT_FEET_TOL = 0.01  # m
+MAX_FEET_TOL = 0.1  # m: a looser feet test would pass any pose
 TURN = 2.0 * math.pi
 
 
@@ -45,6 +60,7 @@ class StartBounds:
 
     limit_margin: float = DEFAULT_LIMIT_MARGIN
     max_start_move: float = DEFAULT_MAX_START_MOVE
+    preflight_feet_tol: float = DEFAULT_FEET_TOL  # m, the feet test (check_feet)
     warn_temperature: float = 70.0  # °C a servo may report before a warning
     warn_missed: float = 0.01  # fraction of replies missed: a warning above ...
     fault_missed: float = 0.10  # ... and a fault above
@@ -67,6 +83,9 @@ def start_bounds(robot: RobotDescription) -> StartBounds:
             raise r.fail(f"runtime.{k}", f"is a fraction (0-1), got {out[k]}")
     if out.get("limit_margin", 0.0) >= 1.0:
         raise r.fail("runtime.limit_margin", f"must be below 1 rad, got {out['limit_margin']}")
+    if out.get("preflight_feet_tol", 0.0) > MAX_FEET_TOL:
+        raise r.fail("runtime.preflight_feet_tol",
+                     f"must be at most {MAX_FEET_TOL} m, got {out['preflight_feet_tol']}")
     return StartBounds(**out)
 
 
@@ -168,6 +187,81 @@ def plan_start(raw: np.ndarray, cal: Calibration, robot: RobotDescription, start
         except CalibrationRefused as exc:
             raise PreflightError(f"{exc} (after taking a wrapped reading)") from None
     return StartPlan(q_now, adjusted, turns, notes)
+
+
+def _off_plane(feet: np.ndarray) -> tuple[int, float]:
+    """The foot furthest off the plane of the four, and its distance (m) from the plane
+    through the other three. Four points have one number of non-planarity (any foot's
+    distance from the plane of the others says it), not one per foot: the foot named is
+    the one whose height is furthest from the median of the four (the robot stands about
+    level at rest, and one wrong joint moves one foot)."""
+    z = feet[:, 2]
+    leg = int(np.argmax(np.abs(z - np.median(z))))
+    a, b, c = (feet[i] for i in range(4) if i != leg)
+    n = np.cross(b - a, c - a)
+    norm = float(np.linalg.norm(n))
+    if not norm > 1e-12:  # the other three in a line: no plane to be off
+        return leg, 0.0
+    return leg, abs(float(np.dot(feet[leg] - a, n))) / norm
+
+
+def _feet(q: np.ndarray, robot: RobotDescription) -> np.ndarray:
+    return kinematics.feet(np.asarray(q, dtype=float).reshape(4, 3), robot)
+
+
+def check_feet(q: np.ndarray, robot: RobotDescription, bounds: StartBounds | None = None,
+               allowance: float = 0.0, when: str = "at rest") -> np.ndarray:
+    """The feet test (module docstring) on joint angles ``q`` (model angles (4, 3), the
+    readings through the calibration): every foot below its hip by more than
+    ``preflight_feet_tol`` and the four on one plane within it (plus ``allowance``, m:
+    the start pose's own distance off a plane). Raises :class:`PreflightError` naming
+    the leg, the distance and "recalibrate"; returns the feet (robot frame, (4, 3))."""
+    tol = (bounds or start_bounds(robot)).preflight_feet_tol
+    feet = _feet(q, robot)
+    hips = robot.mounts
+    if not np.all(np.isfinite(feet)):
+        leg = int(np.argwhere(~np.isfinite(feet))[0][0])
+        raise PreflightError(f"{LEGS[leg]} foot: no usable position from the readings; "
+                             "check the servos")
+    above = feet[:, 2] - hips[:, 2] + tol  # > 0: not below its hip by tol
+    if np.any(above > 0):
+        leg = int(np.argmax(above))
+        h = feet[leg, 2] - hips[leg, 2]
+        raise PreflightError(
+            f"{LEGS[leg]} foot {when} is {abs(h) * 1000:.0f} mm {'above' if h > 0 else 'below'}"
+            f" its hip (FK of the readings through the calibration), not below it by "
+            f"runtime.preflight_feet_tol {tol * 1000:g} mm: nothing moved; the robot must rest "
+            "on its four feet on the floor; if it does, the calibration does not fit this "
+            "robot: recalibrate")
+    leg, dist = _off_plane(feet)
+    if dist > tol + allowance:
+        extra = f" (the start pose itself: {allowance * 1000:.0f} mm)" if allowance else ""
+        raise PreflightError(
+            f"{LEGS[leg]} foot {when} is {dist * 1000:.0f} mm off the plane of the other three "
+            f"feet (FK of the readings through the calibration), more than "
+            f"runtime.preflight_feet_tol {tol * 1000:g} mm{extra}: the robot must rest on its "
+            "four feet on the floor; if it does, the calibration does not fit this robot: "
+            "recalibrate")
+    return feet
+
+
+def check_feet_at_start(q: np.ndarray, start: np.ndarray, robot: RobotDescription,
+                        bounds: StartBounds | None = None) -> None:
+    """After the move to the start pose: the feet test again (the start pose's own
+    distance off a plane allowed, a gait may start with one foot a little high) and
+    every foot within ``preflight_feet_tol`` of where FK puts it at the start pose."""
+    b = bounds or start_bounds(robot)
+    want = _feet(start, robot)
+    check_feet(q, robot, b, allowance=_off_plane(want)[1], when="at the start pose")
+    got = _feet(q, robot)
+    err = np.linalg.norm(got - want, axis=1)
+    if np.any(err > b.preflight_feet_tol):
+        leg = int(np.argmax(err))
+        raise PreflightError(
+            f"{LEGS[leg]} foot at the start pose is {err[leg] * 1000:.0f} mm from where FK puts "
+            f"it (from the readings through the calibration), more than "
+            f"runtime.preflight_feet_tol {b.preflight_feet_tol * 1000:g} mm: its servos did "
+            "not get there, or the calibration does not fit this robot: recalibrate")
 
 
 def check_rate_against_watchdog(rate: float, watchdog: float) -> None:
