@@ -1,20 +1,24 @@
-"""``firmware-tools servos``: ask every servo where it is (torque off) and show the bus load."""
+"""``firmware-tools servos``: ask every servo where it is (torque off) and show the bus load;
+``--watch`` refreshes it, ``servos jog`` moves one joint, ``servos zero`` sets one zero."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from firmware_tools.calibration.file import Calibration
 from firmware_tools.cli import add_robot_option, command_parser
-from firmware_tools.cli._bus import add_bus_options, open_bus
+from firmware_tools.cli._bus import BusSession, add_bus_options, open_bus
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
 from firmware_tools.model.robot import RobotDescription, load_robot
+from firmware_tools.servos.factory import check_rate
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -22,14 +26,55 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Send one torque-off command to each of the 12 servos and print, per "
         "joint, its raw angle, its model angle through the calibration (when there is one), "
         "velocity, torque, and temperature and faults where the protocol carries them; exit 1 "
-        "listing the servos that did not answer.")
+        "listing the servos that did not answer. --watch refreshes the table until Ctrl-C "
+        "(exit 0; torque off throughout). `servos jog JOINT --by RAD` (or --to RAD) moves one "
+        "joint within its limits at a safe speed and gain, checks that it arrived, then "
+        "--hold keeps it or it is released (damping, then motor mode off); `servos zero "
+        "JOINT|ID` makes a servo's present position its zero, after a typed `yes` or --yes. "
+        "A fault, missed replies or Ctrl-C during a move end in the runtime's safe stop.",
+        epilog="jog exit codes: 0 done, 2 refused (nothing moved), 3 safety stop or not "
+        "arrived, 5 exit from motor mode not acknowledged, 130 Ctrl-C during the move.")
+    p.add_argument("action", nargs="?", choices=("jog", "zero"),
+                   help="jog one joint, or zero one servo (default: read them all)")
+    p.add_argument("joint", nargs="?", metavar="JOINT|ID",
+                   help="the joint, as LEG.JOINT (FL.q2); zero also takes a CAN id (5, or "
+                   "can0:5)")
     add_robot_option(p)
     add_bus_options(p)
     p.add_argument("--calibration", metavar="CAL.yaml",
-                   help="for model angles (default: the robot folder's calibration, if any)")
+                   help="for model angles (default: the robot folder's calibration, if any; "
+                   "jog needs one)")
     p.add_argument("--rate", type=float, default=200.0,
-                   help="cycle rate to check against each channel's capacity (200 Hz)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+                   help="cycle rate to check against each channel's capacity, and jog's loop "
+                   "rate (200 Hz)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (with --watch: one per line per refresh)")
+    w = p.add_argument_group("watch")
+    w.add_argument("--watch", action="store_true",
+                   help="refresh the table until Ctrl-C (on a terminal in place; otherwise "
+                   "one table per refresh)")
+    w.add_argument("--interval", type=float, default=0.5, metavar="S",
+                   help="seconds between refreshes (0.5; 0.05-60)")
+    w.add_argument("--count", type=int, metavar="N", help="stop after N refreshes")
+    j = p.add_argument_group("jog")
+    g = j.add_mutually_exclusive_group()
+    g.add_argument("--by", type=float, metavar="RAD", help="move the joint by RAD (model angle)")
+    g.add_argument("--to", type=float, metavar="RAD", help="move the joint to RAD (model angle)")
+    j.add_argument("--speed", type=float, metavar="RAD/S",
+                   help="reference speed (default 0.1·v_m: 0.6 rad/s on the default robot; at "
+                   "most 0.5·v_m)")
+    j.add_argument("--kp", type=float, help="position gain (default 0.25·actuator.run_kp; at "
+                   "most run_kp)")
+    j.add_argument("--kd", type=float, help="damping gain (default actuator.run_kd)")
+    j.add_argument("--tol", type=float, metavar="RAD",
+                   help="the joint must arrive within this (default 0.03 rad, the runtime's "
+                   "reach tolerance)")
+    j.add_argument("--hold", type=float, nargs="?", const=math.inf, default=0.0, metavar="S",
+                   help="after arriving, hold the joint (S seconds, or until Ctrl-C without S); "
+                   "default: release it at once")
+    z = p.add_argument_group("zero")
+    z.add_argument("--yes", action="store_true",
+                   help="zero without asking (needed when there is no terminal)")
     return p
 
 
@@ -51,57 +96,209 @@ def _num(v: float) -> float | None:
 def run(args: argparse.Namespace) -> int:
     if not (args.rate > 0 and math.isfinite(args.rate)):
         raise UserError(f"--rate must be a positive number of Hz, got {args.rate}")
+    if args.action is None and args.joint is not None:
+        raise UserError(f"{args.joint!r}: say what to do with it (`servos jog {args.joint} "
+                        f"--by RAD`, `servos zero {args.joint}`)")
+    if args.action is not None and args.joint is None:
+        raise UserError(f"servos {args.action}: name the joint (e.g. FL.q2)")
+    if args.action != "jog":
+        for opt in ("by", "to", "speed", "kp", "kd", "tol"):
+            if getattr(args, opt) is not None:
+                raise UserError(f"--{opt} is for `servos jog`")
+        if args.hold:
+            raise UserError("--hold is for `servos jog`")
+    if args.action is not None and (args.watch or args.count is not None):
+        raise UserError(f"--watch and --count are for reading the servos, not `servos "
+                        f"{args.action}`")
+    if args.yes and args.action != "zero":
+        raise UserError("--yes is for `servos zero`")
     robot = load_robot(args.robot)
     cal = _calibration(args, robot)
     check_outputs({"--can-log": args.can_log},
                   {"--robot": robot.source, "--emulator-truth": args.emulator_truth,
                    "--calibration": cal.source if cal is not None else None})
+    if args.action == "jog":
+        return _jog(args, robot, cal)
+    if args.action == "zero":
+        return _zero(args, robot, cal)
+    if args.watch or args.count is not None:
+        return _watch(args, robot, cal)
     with open_bus(args, robot) as s:
-        res = s.bus.read_positions()
-        for attempt in range(3):  # a lost frame is not a dead servo: ask again, spaced out
-            if not res.missing:
-                break
-            time.sleep(0.005 * 3**attempt)
-            res = s.bus.read_positions()
-        model = (cal.to_model(res.position.reshape(4, 3)).reshape(12) if cal is not None
-                 else np.full(12, np.nan))
-        temp = res.temperature if res.temperature is not None else np.full(12, np.nan)
-        faults = res.faults if res.faults is not None else np.zeros(12, dtype=int)
-        joints = []
-        for k in range(12):
-            ch, sid = robot.servo_map.joints[k]
-            joints.append({
-                "joint": robot.servo_map.joint_name(k), "channel": ch, "id": sid,
-                "replied": k not in res.missing, "raw": _num(res.position[k]),
-                "model": _num(model[k]), "velocity": _num(res.velocity[k]),
-                "torque": _num(res.torque[k]), "temperature": _num(temp[k]),
-                "faults": s.bus.describe_faults(int(faults[k])) if k not in res.missing else [],
-            })
-        loads = [{"channel": ld.channel, "servos": ld.servos, "bits_per_cycle": ld.bits_per_cycle,
-                  "load": ld.load_at(args.rate), "max_rate": ld.max_rate,
-                  "ok": ld.max_rate >= args.rate} for ld in s.bus.load()]
-        c = s.bus.counters
-        counters = {"sent": c.sent, "received": c.received, "unknown": c.unknown,
-                    "malformed": c.malformed, "stale": c.stale}
-        if args.json:
-            print(json.dumps({"robot": robot.name, "protocol": robot.servo_map.protocol,
-                              "calibration": str(cal.source) if cal is not None else None,
-                              "rate": args.rate, "joints": joints, "channels": loads,
-                              "frames": counters, "missing": [j["joint"] for j in joints
-                                                              if not j["replied"]]}))
-        else:
-            _print_table(joints, cal is not None)
-            for ld in loads:
-                print(f"channel {ld['channel']}: {ld['servos']} servos, {ld['bits_per_cycle']} "
-                      f"bits/cycle, {ld['load']:.0%} at {args.rate:g} Hz (max "
-                      f"{ld['max_rate']:.0f} Hz) {'ok' if ld['ok'] else 'TOO SLOW'}")
-            print("frames: " + ", ".join(f"{v} {k}" for k, v in counters.items()))
-            if res.missing:
-                print(f"no reply from: {s.bus.describe_missing(res.missing)}")
-        if res.missing:
+        snap = _snapshot(s, robot, cal, args.rate)
+        _show(snap, args, robot, cal)
+        if snap["missing"]:
             return 1
     if args.can_log and not args.json:
         print(f"CAN trace: {args.can_log}")
+    return 0
+
+
+def _snapshot(s: BusSession, robot: RobotDescription, cal: Calibration | None,
+              rate: float) -> dict:
+    """One torque-off read of every servo, as the table and --json show it."""
+    from firmware_tools.cli._servotools import read_all
+
+    res = read_all(s.bus)
+    model = (cal.to_model(res.position.reshape(4, 3)).reshape(12) if cal is not None
+             else np.full(12, np.nan))
+    temp = res.temperature if res.temperature is not None else np.full(12, np.nan)
+    faults = res.faults if res.faults is not None else np.zeros(12, dtype=int)
+    joints = []
+    for k in range(12):
+        ch, sid = robot.servo_map.joints[k]
+        joints.append({
+            "joint": robot.servo_map.joint_name(k), "channel": ch, "id": sid,
+            "replied": k not in res.missing, "raw": _num(res.position[k]),
+            "model": _num(model[k]), "velocity": _num(res.velocity[k]),
+            "torque": _num(res.torque[k]), "temperature": _num(temp[k]),
+            "faults": s.bus.describe_faults(int(faults[k])) if k not in res.missing else [],
+        })
+    loads = [{"channel": ld.channel, "servos": ld.servos, "bits_per_cycle": ld.bits_per_cycle,
+              "load": ld.load_at(rate), "max_rate": ld.max_rate,
+              "ok": ld.max_rate >= rate} for ld in s.bus.load()]
+    c = s.bus.counters
+    counters = {"sent": c.sent, "received": c.received, "unknown": c.unknown,
+                "malformed": c.malformed, "stale": c.stale}
+    return {"robot": robot.name, "protocol": robot.servo_map.protocol,
+            "calibration": str(cal.source) if cal is not None else None,
+            "rate": rate, "joints": joints, "channels": loads,
+            "frames": counters, "missing": [j["joint"] for j in joints if not j["replied"]],
+            "_missing": list(res.missing)}
+
+
+def _show(snap: dict, args: argparse.Namespace, robot: RobotDescription,
+          cal: Calibration | None, bus: object = None) -> None:
+    if args.json:
+        print(json.dumps({k: v for k, v in snap.items() if not k.startswith("_")}), flush=True)
+        return
+    _print_table(snap["joints"], cal is not None)
+    for ld in snap["channels"]:
+        print(f"channel {ld['channel']}: {ld['servos']} servos, {ld['bits_per_cycle']} "
+              f"bits/cycle, {ld['load']:.0%} at {args.rate:g} Hz (max "
+              f"{ld['max_rate']:.0f} Hz) {'ok' if ld['ok'] else 'TOO SLOW'}")
+    print("frames: " + ", ".join(f"{v} {k}" for k, v in snap["frames"].items()))
+    if snap["missing"]:
+        desc = ", ".join(robot.servo_map.describe(k) for k in snap["_missing"])
+        print(f"no reply from: {desc}")
+    sys.stdout.flush()
+
+
+def _watch(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | None) -> int:
+    """The table, refreshed every --interval until Ctrl-C (exit 0) or --count tables;
+    torque off throughout (reads only) and motor mode off on every servo at the end."""
+    from firmware_tools.cli._servotools import StopFlag, exit_all, stop_signals
+
+    if not (0.05 <= args.interval <= 60):
+        raise UserError(f"--interval must be 0.05-60 s, got {args.interval}")
+    if args.count is not None and args.count < 1:
+        raise UserError(f"--count must be at least 1, got {args.count}")
+    tty = sys.stdout.isatty() and not args.json
+    code = 0
+    n = 0
+    with open_bus(args, robot) as s, stop_signals(StopFlag()) as stop:
+        try:
+            t0 = time.perf_counter()
+            while not stop.interrupt and not stop.abort:
+                snap = _snapshot(s, robot, cal, args.rate)
+                n += 1
+                if tty:
+                    print("\x1b[H\x1b[2J", end="")
+                if not args.json:
+                    print(f"servos, read {n} at {time.perf_counter() - t0:.1f} s (every "
+                          f"{args.interval:g} s; Ctrl-C stops)")
+                _show(snap, args, robot, cal)
+                if not args.json and not tty:
+                    print()
+                code = 1 if snap["missing"] else 0
+                if args.count is not None and n >= args.count:
+                    break
+                end = time.perf_counter() + args.interval
+                while not stop.interrupt and not stop.abort and (
+                        left := end - time.perf_counter()) > 0:
+                    time.sleep(min(left, 0.05))
+        finally:
+            silent = exit_all(s.bus)
+    if stop.abort:
+        print(f"stopped by {stop.abort} after {n} reads; torque off", file=sys.stderr)
+        return 3
+    if stop.interrupt:
+        print(f"stopped after {n} reads; torque off", file=sys.stderr)
+        code = 0
+    if silent:
+        print(f"no acknowledgement of motor mode off from "
+              f"{', '.join(robot.servo_map.describe(k) for k in silent)}", file=sys.stderr)
+    return code
+
+
+def _jog(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | None) -> int:
+    from firmware_tools.cli._servotools import Jog, StopFlag, jog_options, parse_joint, stop_signals
+    from firmware_tools.runtime.plausibility import check_calibration, check_rate_against_watchdog
+
+    joint = parse_joint(args.joint, robot)
+    if args.by is None and args.to is None:
+        raise UserError("servos jog: say where to: --by RAD or --to RAD (model angle)")
+    if cal is None:
+        raise UserError("servos jog moves a joint in model angles and needs a calibration: "
+                        "--calibration CAL.yaml, or `firmware-tools calibrate` first")
+    check_calibration(cal, robot)
+    check_rate(robot, args.rate)
+    check_rate_against_watchdog(args.rate, robot.actuator.watchdog)
+    opts = jog_options(robot, args.speed, args.kp, args.kd, args.tol, args.hold, args.rate)
+    with open_bus(args, robot) as s, stop_signals(StopFlag()) as stop:
+        res = Jog(s.bus, robot, cal, joint, opts, stop,
+                  say=lambda t: print(t, flush=True)).run(args.by, args.to)
+    print(res.message, file=sys.stderr if res.code else sys.stdout, flush=True)
+    if args.can_log:
+        print(f"CAN trace: {args.can_log}")
+    return res.code
+
+
+def _zero(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | None) -> int:
+    """Set one servo's mechanical zero at its present position, after a confirmation; the
+    calibration of that joint is then wrong (its offset was measured from the old zero)."""
+    from firmware_tools.cli._servotools import exit_all, parse_joint, read_all
+
+    joint = parse_joint(args.joint, robot, ids=True)
+    name = robot.servo_map.describe(joint)
+    cal_note = f" ({cal.source})" if cal is not None and cal.source else ""
+    if not args.yes:
+        if not sys.stdin.isatty():
+            raise UserError(f"servos zero {args.joint}: no terminal to confirm on: nothing sent; "
+                            "add --yes to zero without asking")
+        print(f"This makes the present position of {name} its zero. The calibration"
+              f"{cal_note} of that joint becomes invalid: recalibrate after.", flush=True)
+        try:
+            answer = input("Type yes to zero it: ")
+        except EOFError:
+            answer = ""
+        if answer.strip() != "yes":
+            print("not zeroed: nothing sent", file=sys.stderr)
+            return 1
+    with open_bus(args, robot) as s:
+        try:
+            before = read_all(s.bus)
+            if joint in before.missing:
+                print(f"no reply from {name}: not zeroed; check its power, wiring and id",
+                      file=sys.stderr)
+                return 1
+            res = s.bus.set_zero([joint])
+            for _ in range(2):
+                if joint not in res.missing:
+                    break
+                res = s.bus.set_zero([joint])
+            after = read_all(s.bus)
+        finally:
+            exit_all(s.bus)
+    if joint in res.missing:
+        print(f"{name} did not acknowledge the set-zero frame: read it again "
+              "(`firmware-tools servos`) to see whether it took", file=sys.stderr)
+        return 3
+    now = after.position[joint]
+    print(f"{name}: zero set at its present position (servo angle was "
+          f"{before.position[joint]:+.4f} rad, now {now:+.4f} rad)")
+    print(f"warning: the calibration{cal_note or ''} of {robot.servo_map.joint_name(joint)} "
+          "is no longer valid (its offset was measured from the old zero): recalibrate "
+          "(`firmware-tools calibrate`) before `upload` or `run`", file=sys.stderr)
     return 0
 
 
