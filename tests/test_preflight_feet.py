@@ -176,3 +176,37 @@ def test_at_the_start_pose_a_gait_s_own_twist_is_allowed(robot, trot_sprint):
         check_feet(raised, robot)  # but not as a rest pose
     with pytest.raises(PreflightError, match="FL foot at the start pose is 15 mm from where"):
         check_feet_at_start(start, raised, robot)
+
+
+def test_run_on_the_emulated_robot_refuses_another_mounting_with_no_motor_mode_frame(
+        tmp_path, robot):
+    """``run --bus virtual``: the emulated robot rests folded; a calibration with RL q2's
+    sign flipped is refused (exit 4) and the CAN trace holds no enter-motor-mode frame."""
+    import subprocess
+    import sys
+
+    import can
+
+    from firmware_tools.servos.mit import special_kind
+    from tests.conftest import GAITS, REPO_ROOT
+
+    truth = mounting(robot, seed=3)
+    truth.save(tmp_path / "truth.yaml")
+    flipped_sign(truth, 2, 1).save(tmp_path / "bad.yaml")
+
+    def run(cal, log):
+        return subprocess.run(
+            [sys.executable, "-m", "firmware_tools", "run", str(GAITS / "trot-sprint.yaml"),
+             "--bus", "virtual", "--emulator-truth", str(tmp_path / "truth.yaml"),
+             "--calibration", str(tmp_path / cal), "--cycles", "1", "--can-log",
+             str(tmp_path / log)], capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+
+    res = run("bad.yaml", "bad.log")
+    assert res.returncode == EXIT_PREFLIGHT, res.stdout + res.stderr
+    assert "pre-flight failed: RL foot at rest is 87 mm off the plane" in res.stdout
+    assert "recalibrate" in res.stdout
+    kinds = {special_kind(bytes(m.data)) for m in can.LogReader(str(tmp_path / "bad.log"))
+             if m.arbitration_id != 0}
+    assert "enter" not in kinds and "exit" in kinds
+    good = run("truth.yaml", "good.log")
+    assert good.returncode == EXIT_OK, good.stdout + good.stderr

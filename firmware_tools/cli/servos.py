@@ -296,9 +296,10 @@ def _zero(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | 
     now = after.position[joint]
     print(f"{name}: zero set at its present position (servo angle was "
           f"{before.position[joint]:+.4f} rad, now {now:+.4f} rad)")
-    print(f"warning: the calibration{cal_note or ''} of {robot.servo_map.joint_name(joint)} "
-          "is no longer valid (its offset was measured from the old zero): recalibrate "
-          "(`firmware-tools calibrate`) before `upload` or `run`", file=sys.stderr)
+    which = f"the calibration{cal_note}" if cal_note else "any calibration"
+    print(f"warning: {which} of {robot.servo_map.joint_name(joint)} is no longer valid (its "
+          "offset was measured from the old zero): recalibrate (`firmware-tools calibrate`) "
+          "before `upload` or `run`", file=sys.stderr)
     return 0
 
 
