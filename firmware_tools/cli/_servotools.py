@@ -113,7 +113,7 @@ def parse_joint(text: str, robot: RobotDescription, ids: bool = False) -> int:
                     + (", or a CAN id" if ids else ""))
 
 
-def read_all(bus: Servos, tries: int = 3) -> CycleResult:
+def read_all(bus: Servos, tries: int = 4) -> CycleResult:
     """Torque-off read of every servo; a lost frame is not a dead servo: ask again."""
     res = bus.read_positions()
     for attempt in range(tries - 1):

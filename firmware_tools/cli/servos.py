@@ -167,7 +167,7 @@ def _snapshot(s: BusSession, robot: RobotDescription, cal: Calibration | None,
 
 
 def _show(snap: dict, args: argparse.Namespace, robot: RobotDescription,
-          cal: Calibration | None, bus: object = None) -> None:
+          cal: Calibration | None) -> None:
     if args.json:
         print(json.dumps({k: v for k, v in snap.items() if not k.startswith("_")}), flush=True)
         return
