@@ -36,7 +36,7 @@ from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import start_bounds
 from firmware_tools.runtime.settings import RuntimeSettings
 from firmware_tools.runtime.summary import EXIT_FAULT, EXIT_OK, EXIT_UNACKED
-from firmware_tools.servos.base import CycleResult, Servos
+from firmware_tools.servos.base import CycleResult, Servos, read_answering
 
 EXIT_INTERRUPTED = 130  # Ctrl-C during a move: released through the safe stop
 
@@ -115,13 +115,7 @@ def parse_joint(text: str, robot: RobotDescription, ids: bool = False) -> int:
 
 def read_all(bus: Servos, tries: int = 4) -> CycleResult:
     """Torque-off read of every servo; a lost frame is not a dead servo: ask again."""
-    res = bus.read_positions()
-    for attempt in range(tries - 1):
-        if not res.missing:
-            break
-        time.sleep(0.005 * 3**attempt)
-        res = bus.read_positions()
-    return res
+    return read_answering(bus, tries - 1)
 
 
 @dataclass(frozen=True)
