@@ -2,9 +2,12 @@
 
 Without one, rerun's heuristic gives 9-10 tiles arranged differently on each load, one
 series per tile, with titles cut short. A run, a simulation or a physics check opens
-as: the robot in 3D (legs, feet, CG, support) beside one plot per leg holding the
-setpoints and feedback of its three joints together, the events table, and the
-stability distance; an optimisation as one plot of best-so-far, the 5 best and the mean.
+as: the robot in 3D in the world frame (the body's pose and path, legs, feet, CG,
+support; on the physics also MuJoCo's contacts and their normal forces) beside one
+plot per leg holding the setpoints and feedback of its three joints together, the
+events table, and the stability distance (and on the physics the joint torques); an
+optimisation as one plot of best-so-far, the 5 best and the mean. The time panel opens
+on the ``time`` timeline, which holds the whole run (start-pose move and stop too).
 """
 
 from __future__ import annotations
@@ -13,20 +16,35 @@ from typing import Any
 
 from firmware_tools import LEGS
 
+ROBOT_VIEW = "robot in the world: body pose and path, feet, CG, support"
+PHYSICS_ROBOT_VIEW = ROBOT_VIEW + ", MuJoCo contacts and normal forces"
+TORQUE_VIEW = "joint torques, MuJoCo (N·m)"
 
-def run_blueprint(with_feedback: bool = True) -> Any:
-    """The layout of a run, a simulation or a physics check."""
+
+def leg_view_name(leg: str, with_feedback: bool = True) -> str:
+    """The title of a leg's joint plot (what the viewer and the browser check show)."""
+    what = "setpoint and feedback" if with_feedback else "setpoint"
+    return f"{leg} joints: q1 q2 q3 {what} (rad)"
+
+
+def run_blueprint(with_feedback: bool = True, physics: bool = False) -> Any:
+    """The layout of a run, a simulation (``with_feedback=False``) or a physics check
+    (``physics=True``: the contacts in the 3D view, a joint torque plot)."""
     import rerun.blueprint as rrb
 
-    what = "setpoint and feedback" if with_feedback else "setpoint"
-    legs = [rrb.TimeSeriesView(origin=f"/joints/{leg}", name=f"{leg} joints: q1 q2 q3 {what} "
-                               "(rad)") for leg in LEGS]
-    robot = rrb.Spatial3DView(origin="/", contents=["/robot/**", "/world/**", "/feet/**",
-                                                    "/cg", "/support"], name="robot")
-    left = rrb.Vertical(robot, rrb.TextLogView(origin="/events", name="events"),
-                        rrb.TimeSeriesView(origin="/stability", name="stability distance (m)"),
-                        row_shares=[3, 2, 1])
+    legs = [rrb.TimeSeriesView(origin=f"/joints/{leg}", name=leg_view_name(leg, with_feedback))
+            for leg in LEGS]
+    robot = rrb.Spatial3DView(origin="/", contents=["/robot/**", "/world/**"],
+                              name=PHYSICS_ROBOT_VIEW if physics else ROBOT_VIEW)
+    below = [rrb.TextLogView(origin="/events", name="events"),
+             rrb.TimeSeriesView(origin="/stability", name="stability distance (m)")]
+    shares = [3, 2, 1]
+    if physics:
+        below.append(rrb.TimeSeriesView(origin="/torques", name=TORQUE_VIEW))
+        shares = [3, 2, 1, 1]
+    left = rrb.Vertical(robot, *below, row_shares=shares)
     return rrb.Blueprint(rrb.Horizontal(left, rrb.Vertical(*legs), column_shares=[3, 2]),
+                         rrb.TimePanel(state="collapsed", timeline="time"),
                          collapse_panels=True)
 
 

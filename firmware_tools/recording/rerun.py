@@ -1,16 +1,28 @@
 """rerun logging: runs, simulations and optimiser progress, batched so the loop stays fast.
 
-Timelines: ``time`` (seconds, a duration) and ``tick`` (a sequence). Entities:
+Timelines: ``time`` (seconds, a duration: the whole run, from the pre-flight on) and
+``tick`` (a sequence: the gait's ticks only, as the run summary counts them). Entities:
 
 - ``joints/{LEG}/{q1,q2,q3}/setpoint`` and ``.../feedback`` (rad, model angles;
-  feedback only on the robot), scalars;
-- ``robot/body`` (static) and ``robot/legs`` (hip, coxa end, knee, foot of each leg
-  as line strips, from the FK), in the robot frame, ``RIGHT_HAND_Z_UP``;
-- ``feet/{LEG}`` points, green when grounded, orange in swing; ``cg``; ``support``
-  (the support line or polygon of the grounded feet); ``stability/distance``
-  (the CG's distance to the support, m) scalar;
-- ``events`` text log: lift-off, touch-down, cycle ends, faults;
+  feedback only on the robot), scalars; the start-pose move and the final stop
+  (damping, the exit's replies) are logged on the ``time`` timeline only;
+- ``robot`` (the body's pose in the world, a transform each tick), ``robot/body``
+  (static) and ``robot/legs`` (hip, coxa end, knee, foot of each leg as line strips,
+  from the FK), in the robot frame under that pose, ``RIGHT_HAND_Z_UP``, ground z = 0;
+- ``robot/feet/{LEG}`` points, green when grounded, orange in swing; ``robot/cg``;
+  ``robot/support`` (the support line or polygon of the grounded feet);
+  ``stability/distance`` (the CG's distance to the support, m) scalar;
+- ``world/path/{n}`` the body's path so far (line strips, in pieces), and on the
+  physics: ``world/contacts`` (MuJoCo's contact points), ``world/contact_forces``
+  (their normal forces, arrows of 1 cm per N) and ``torques/{LEG}/{q1,q2,q3}`` (N·m);
+- ``events`` text log: the start-pose move, lift-off, touch-down, cycle ends, the
+  stop, faults;
 - ``optimiser/best/{1..5}``, ``optimiser/mean`` on the ``generation`` timeline.
+
+The body's pose: on the physics, MuJoCo's torso pose each tick; elsewhere it is
+integrated from the model (:func:`integrate_body`): the grounded feet stay where they
+are in the world, so each tick the body moves by the rigid motion that best maps the
+grounded feet back onto where they were.
 
 The loop only appends to a buffer; a worker thread turns a batch into
 ``send_columns`` calls every ``flush_interval`` seconds. :meth:`close` (called on
@@ -27,6 +39,7 @@ import subprocess
 import threading
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -134,6 +147,9 @@ def analytics_off_env(env: Mapping[str, str] | None = None,
 
 GROUNDED = np.array([40, 180, 70, 255], dtype=np.uint8)
 SWING = np.array([240, 140, 30, 255], dtype=np.uint8)
+FORCE_SCALE = 0.01  # m of arrow per N of contact normal force
+PATH_STEP = 0.002  # m: the body's path keeps a point when the body moved this far
+PATH_PIECE = 256  # points per path entity (a piece is re-sent as it grows)
 
 
 def open_stream(path: str | Path, name: str, blueprint: object = None):  # noqa: ANN201
@@ -148,11 +164,70 @@ def open_stream(path: str | Path, name: str, blueprint: object = None):  # noqa:
     return rec
 
 
+def rigid_step(before: np.ndarray, after: np.ndarray) -> tuple[float, np.ndarray]:
+    """(yaw, translation (2,)) of the planar rigid motion that best maps the points
+    ``after`` (n, 2) onto ``before`` (least squares, Kabsch): what the body did when
+    feet that stood still in the world moved from ``before`` to ``after`` in its frame.
+    One point: a translation; none: no motion."""
+    if len(after) == 0:
+        return 0.0, np.zeros(2)
+    c0, c1 = before.mean(axis=0), after.mean(axis=0)
+    if len(after) == 1:
+        return 0.0, c0 - c1
+    a, b = after - c1, before - c0
+    h = a.T @ b
+    yaw = float(np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    return yaw, c0 - np.array([[c, -s], [s, c]]) @ c1
+
+
+def integrate_body(feet: np.ndarray, grounded: np.ndarray, r_e: float,
+                   pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                   prev: tuple[np.ndarray, np.ndarray] | None = None
+                   ) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """The body's world pose over ticks from the model alone (no physics).
+
+    ``feet`` (N, 4, 3) robot-frame feet, ``grounded`` (N, 4). A foot grounded on two
+    successive ticks is taken to stand still in the world, so the body makes the rigid
+    motion of :func:`rigid_step` over those feet; its height is the mean grounded foot's
+    height above the floor (z = 0, the feet are spheres of radius ``r_e``). ``pose`` is
+    (x, y, yaw) before the first row, ``prev`` the (feet, grounded) of the row before it.
+    Returns ((N, 4): x, y, z, yaw per row) and the pose after the last row, so a
+    recording integrates batch after batch."""
+    x, y, yaw = pose
+    out = np.empty((len(feet), 4))
+    for r in range(len(feet)):
+        f, g = feet[r], grounded[r]
+        if prev is not None:
+            both = g & prev[1]
+            dyaw, dt = rigid_step(prev[0][both, :2], f[both, :2])
+            c, s = np.cos(yaw), np.sin(yaw)
+            x += c * dt[0] - s * dt[1]
+            y += s * dt[0] + c * dt[1]
+            yaw += dyaw
+        z = -float(f[g, 2].mean()) + r_e if g.any() else (out[r - 1, 2] if r else
+                                                          -float(f[:, 2].mean()) + r_e)
+        out[r] = (x, y, z, yaw)
+        prev = (f, g)
+    return out, (x, y, yaw)
+
+
+def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
+    """Quaternions (x, y, z, w) of rotations by ``yaw`` about z."""
+    q = np.zeros((len(yaw), 4))
+    q[:, 2], q[:, 3] = np.sin(yaw / 2), np.cos(yaw / 2)
+    return q
+
+
 class RunRecorder:
-    """Logs a run or a simulation (see the module docstring); cheap per tick."""
+    """Logs a run or a simulation (see the module docstring); cheap per tick.
+
+    ``physics``: the recording of a physics check; the layout adds the joint torques
+    and the world pose comes from :meth:`physics` (MuJoCo) instead of the model."""
 
     def __init__(self, path: str | Path, robot: RobotDescription, gait: object, rate: float,
-                 flush_interval: float = 0.25, with_feedback: bool = True) -> None:
+                 flush_interval: float = 0.25, with_feedback: bool = True,
+                 physics: bool = False) -> None:
         import rerun as rr
 
         self.rr = rr
@@ -160,7 +235,7 @@ class RunRecorder:
         self.robot = robot
         self.with_feedback = with_feedback
         self.rec = open_stream(path, f"{getattr(gait, 'name', 'gait')}",
-                               run_blueprint(with_feedback))
+                               run_blueprint(with_feedback, physics=physics))
         self._buf: list[tuple] = []
         self._interval_ticks = max(1, int(flush_interval * rate))
         self._queue: queue.Queue = queue.Queue()
@@ -169,12 +244,24 @@ class RunRecorder:
         self.ticks = 0
         self.events: list[tuple[float, str, str]] = []
         self._closed = False
+        self._world: tuple | None = None  # the physics state for the next tick / motion
+        # the worker's state: the integrated pose, the last row's feet, the path
+        self._pose = (0.0, 0.0, 0.0)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._z = float("nan")
+        self._path: list[np.ndarray] = []
+        self._piece = 0
         rec = self.rec
-        rec.log("robot", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         m = robot.mounts
         body = [m[0], m[1], m[3], m[2], m[0]]  # FL, FR, RR, RL: the hip mounts
         rec.log("robot/body", rr.LineStrips3D([body], colors=[[120, 120, 200, 255]]),
                 static=True)
+        g = np.linspace(-1.0, 1.0, 11)
+        grid = [[[v, -1.0, 0.0], [v, 1.0, 0.0]] for v in g] + \
+               [[[-1.0, v, 0.0], [1.0, v, 0.0]] for v in g]
+        rec.log("world/ground", rr.LineStrips3D(grid, colors=[[90, 90, 90, 255]],
+                                                radii=[0.0005]), static=True)
         for leg in LEGS:
             for j in JOINTS:
                 rec.log(f"joints/{leg}/{j}/setpoint", rr.SeriesLines(names=f"{leg} {j} setpoint"),
@@ -182,16 +269,42 @@ class RunRecorder:
                 if with_feedback:
                     rec.log(f"joints/{leg}/{j}/feedback",
                             rr.SeriesLines(names=f"{leg} {j} feedback"), static=True)
+                if physics:
+                    rec.log(f"torques/{leg}/{j}", rr.SeriesLines(names=f"{leg} {j} torque"),
+                            static=True)
 
     # ------------------------------------------------------------ from the loop
+    def physics(self, t: float, position: np.ndarray, quaternion: np.ndarray,
+                contacts: np.ndarray, forces: np.ndarray, torques: np.ndarray) -> None:
+        """The simulated world for the next :meth:`tick` (or :meth:`motion`): the body's
+        ``position`` (3,) and ``quaternion`` (w, x, y, z, MuJoCo's order), the contact
+        points (n, 3) and their normal forces (n, 3, N), the joint torques (4, 3, N·m)."""
+        self._world = (np.array(position, dtype=float), np.array(quaternion, dtype=float),
+                       np.array(contacts, dtype=float).reshape(-1, 3),
+                       np.array(forces, dtype=float).reshape(-1, 3),
+                       np.array(torques, dtype=float).reshape(4, 3))
+
     def tick(self, tick: int, t: float, setpoint: np.ndarray, feedback: np.ndarray | None,
              grounded: np.ndarray, targets: np.ndarray) -> None:
+        world, self._world = self._world, None
         self._buf.append((tick, t, setpoint.copy(),
-                          None if feedback is None else feedback.copy(), grounded.copy()))
+                          None if feedback is None else feedback.copy(), grounded.copy(), world))
         self.ticks += 1
         if len(self._buf) >= self._interval_ticks:
             self._queue.put(self._buf)
             self._buf = []
+
+    def motion(self, t: float, setpoint: np.ndarray | None, feedback: np.ndarray | None,
+               phase: str) -> None:
+        """One tick outside the gait (``phase``: the start-pose move, the damping of a
+        safe stop, the exit's replies): joints and legs on the ``time`` timeline only,
+        so the ``tick`` timeline stays the gait's."""
+        world, self._world = self._world, None
+        if self._buf:  # keep the rows in time order
+            self._queue.put(self._buf)
+            self._buf = []
+        self._queue.put(("motion", t, None if setpoint is None else np.array(setpoint, float),
+                         None if feedback is None else np.array(feedback, float), phase, world))
 
     def event(self, t: float, text: str, level: str = "info") -> None:
         rr = self.rr
@@ -220,16 +333,92 @@ class RunRecorder:
             if item is None:
                 return
             try:
-                if isinstance(item, tuple):
+                if isinstance(item, tuple) and item[0] == "event":
                     _, t, tick, text, lvl = item
                     self.rec.set_time("time", duration=t)
                     self.rec.set_time("tick", sequence=tick)
                     self.rec.log("events", self.rr.TextLog(text, level=lvl))
+                elif isinstance(item, tuple):
+                    self._send_motion(*item[1:])
                 else:
                     self._send_batch(item)
             except Exception as exc:  # noqa: BLE001 - logging must never stop the robot
                 self.rec.log("events", self.rr.TextLog(f"logging error: {exc}",
                                                        level=self.rr.TextLogLevel.WARN))
+
+    def _send_motion(self, t: float, sp: np.ndarray | None, fb: np.ndarray | None, phase: str,
+                     world: tuple | None) -> None:
+        rr, rec = self.rr, self.rec
+        rec.reset_time()
+        rec.set_time("time", duration=t)
+        for i, leg in enumerate(LEGS):
+            for j, jn in enumerate(JOINTS):
+                if sp is not None:
+                    rec.log(f"joints/{leg}/{jn}/setpoint", rr.Scalars(sp[i, j]))
+                if fb is not None and self.with_feedback and np.isfinite(fb[i, j]):
+                    rec.log(f"joints/{leg}/{jn}/feedback", rr.Scalars(fb[i, j]))
+        pose = fb if fb is not None and np.isfinite(fb).all() else sp
+        if pose is None:
+            return
+        pts = kinematics.leg_points(pose, self.robot)
+        rec.log("robot/legs", rr.LineStrips3D(list(pts)))
+        feet = pts[:, 3, :]
+        for i, leg in enumerate(LEGS):
+            rec.log(f"robot/feet/{leg}", rr.Points3D(feet[i:i + 1], radii=self.robot.r_e,
+                                               colors=[GROUNDED]))
+        if world is not None:
+            self._send_world(np.array([t]), [world])
+            return
+        x, y, yaw = self._pose
+        z = self._z if np.isfinite(self._z) else -float(feet[:, 2].mean()) + self.robot.r_e
+        tr = rr.Transform3D(translation=[x, y, z], quaternion=_yaw_quat(np.array([yaw]))[0])
+        rec.log("robot", tr)
+
+    def _send_world(self, times: np.ndarray, worlds: list[tuple],
+                    ticks: np.ndarray | None = None) -> np.ndarray:
+        """MuJoCo's body pose, contacts and torques; returns the positions (N, 3)."""
+        rr, rec = self.rr, self.rec
+        idx = [rr.TimeColumn("time", duration=times)]
+        if ticks is not None:
+            idx.append(rr.TimeColumn("tick", sequence=ticks))
+        pos = np.array([w[0] for w in worlds])
+        wxyz = np.array([w[1] for w in worlds])
+        quat = np.column_stack([wxyz[:, 1:], wxyz[:, :1]])  # rerun: x, y, z, w
+        rec.send_columns("robot", indexes=idx, columns=rr.Transform3D.columns(
+            translation=pos, quaternion=quat))
+        counts = [len(w[2]) for w in worlds]
+        points = np.concatenate([w[2] for w in worlds]) if sum(counts) else np.zeros((0, 3))
+        forces = np.concatenate([w[3] for w in worlds]) if sum(counts) else np.zeros((0, 3))
+        rec.send_columns("world/contacts", indexes=idx, columns=rr.Points3D.columns(
+            positions=points, radii=np.full(len(points), 0.004),
+            colors=np.tile([230, 60, 200, 255], (len(points), 1))).partition(counts))
+        rec.send_columns("world/contact_forces", indexes=idx, columns=rr.Arrows3D.columns(
+            origins=points, vectors=forces * FORCE_SCALE,
+            colors=np.tile([230, 60, 200, 255], (len(points), 1))).partition(counts))
+        tau = np.array([w[4] for w in worlds])
+        for i, leg in enumerate(LEGS):
+            for j, jn in enumerate(JOINTS):
+                rec.send_columns(f"torques/{leg}/{jn}", indexes=idx,
+                                 columns=rr.Scalars.columns(scalars=tau[:, i, j]))
+        return pos
+
+    def _send_path(self, times: np.ndarray, ticks: np.ndarray, pos: np.ndarray) -> None:
+        """The body's path so far as a line strip, grown by this batch (in pieces of at
+        most PATH_PIECE points, so a long run re-sends little)."""
+        grew = False
+        for p in pos:
+            if not self._path or np.linalg.norm(p - self._path[-1]) >= PATH_STEP:
+                if len(self._path) >= PATH_PIECE:
+                    self._piece += 1
+                    self._path = self._path[-1:]  # the next piece starts where this ended
+                self._path.append(np.array(p))
+                grew = True
+        if grew and len(self._path) > 1:
+            rr = self.rr
+            self.rec.set_time("time", duration=float(times[-1]))
+            self.rec.set_time("tick", sequence=int(ticks[-1]))
+            self.rec.log(f"world/path/{self._piece:04d}", rr.LineStrips3D(
+                [np.array(self._path)], colors=[[250, 200, 40, 255]], radii=[0.002]))
 
     def _send_batch(self, batch: list[tuple]) -> None:
         rr, rec = self.rr, self.rec
@@ -256,21 +445,34 @@ class RunRecorder:
         feet = pts[:, :, 3, :]
         for i, leg in enumerate(LEGS):
             colors = np.where(grounded[:, i, None], GROUNDED, SWING)
-            rec.send_columns(f"feet/{leg}", indexes=idx,
+            rec.send_columns(f"robot/feet/{leg}", indexes=idx,
                              columns=rr.Points3D.columns(positions=feet[:, i], colors=colors,
                                                          radii=np.full(n, self.robot.r_e)))
         cg = kinematics.cg(pose, self.robot)
-        rec.send_columns("cg", indexes=idx, columns=rr.Points3D.columns(
+        rec.send_columns("robot/cg", indexes=idx, columns=rr.Points3D.columns(
             positions=cg, radii=np.full(n, 0.008), colors=np.tile([220, 30, 30, 255], (n, 1))))
         strips, dist = [], np.empty(n)
         for r in range(n):
             g = grounded[r]
             dist[r] = support_distance(cg[r, 0], cg[r, 1], feet[r, :, 0], feet[r, :, 1], g)
             strips.append(_support_strip(feet[r], g))
-        rec.send_columns("support", indexes=idx,
+        rec.send_columns("robot/support", indexes=idx,
                          columns=rr.LineStrips3D.columns(strips=strips).partition([1] * n))
         rec.send_columns("stability/distance", indexes=idx, columns=rr.Scalars.columns(
             scalars=np.where(np.isfinite(dist), dist, np.nan)))
+        # the body in the world: MuJoCo's pose on the physics, else the model's
+        worlds = [b[5] for b in batch]
+        if all(w is not None for w in worlds):
+            pos = self._send_world(times, worlds, ticks)
+        else:
+            body, self._pose = integrate_body(feet, grounded, self.robot.r_e, self._pose,
+                                              self._last)
+            self._last = (feet[-1], grounded[-1])
+            self._z = float(body[-1, 2])
+            pos = body[:, :3]
+            rec.send_columns("robot", indexes=idx, columns=rr.Transform3D.columns(
+                translation=pos, quaternion=_yaw_quat(body[:, 3])))
+        self._send_path(times, ticks, pos)
 
 
 def _support_strip(feet: np.ndarray, grounded: np.ndarray) -> np.ndarray:
@@ -328,19 +530,52 @@ def read_rrd(path: str | Path) -> dict[str, list]:
     return out
 
 
-def scalar_series(batches: list, index: str = "tick") -> tuple[np.ndarray, np.ndarray]:
-    """(index values, scalar values) of a scalar entity, sorted by the index."""
+def _index_values(rb: Any, index: str) -> list:
+    """The values of timeline ``index`` in a record batch: ticks, or seconds for ``time``."""
+    col = rb.column(rb.schema.names.index(index))
+    if index == "time":
+        return [None if v is None else v / 1e9 for v in col.cast("int64").to_pylist()]
+    return col.to_pylist()
+
+
+def component_series(batches: list, component: str, index: str = "tick"
+                     ) -> tuple[np.ndarray, list]:
+    """(index values, the component's value per row) of an entity, sorted by the index;
+    rows not on timeline ``index`` (static ones, or the start move on ``tick``) are left
+    out. ``component`` as rerun names the column, e.g. ``Transform3D:translation``."""
     idx, vals = [], []
     for rb in batches:
         names = rb.schema.names
-        col = next((n for n in names if n.endswith("scalars")), None)
-        if col is None or index not in names:
-            continue  # the static series style
-        idx.extend(rb.column(names.index(index)).to_pylist())
-        for v in rb.column(names.index(col)).to_pylist():
-            vals.append(v[0] if isinstance(v, list) else v)
+        if component not in names or index not in names:
+            continue
+        for i, v in zip(_index_values(rb, index), rb.column(names.index(component)).to_pylist(),
+                        strict=True):
+            if i is not None and v is not None:
+                idx.append(i)
+                vals.append(v)
     order = np.argsort(idx, kind="stable")
-    return np.array(idx)[order], np.array(vals, dtype=float)[order]
+    return np.array(idx)[order], [vals[i] for i in order]
+
+
+def scalar_series(batches: list, index: str = "tick") -> tuple[np.ndarray, np.ndarray]:
+    """(index values, scalar values) of a scalar entity, sorted by the index (``time`` in
+    seconds); rows not on that timeline are left out."""
+    names = next((rb.schema.names for rb in batches
+                  if any(n.endswith("scalars") for n in rb.schema.names)), [])
+    col = next((n for n in names if n.endswith("scalars")), "Scalars:scalars")
+    idx, vals = component_series(batches, col, index)
+    return idx, np.array([v[0] if isinstance(v, list) else v for v in vals], dtype=float)
+
+
+def body_poses(batches: list, index: str = "tick") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The body's world pose as recorded on ``robot``: (index values, positions (N, 3),
+    quaternions (N, 4) as rerun stores them: x, y, z, w)."""
+    idx, tr = component_series(batches, "Transform3D:translation", index)
+    idx_q, quat = component_series(batches, "Transform3D:quaternion", index)
+    if not np.array_equal(idx, idx_q):
+        raise ValueError("translation and rotation rows of the body's pose differ")
+    return (idx, np.array([v[0] for v in tr], dtype=float).reshape(-1, 3),
+            np.array([v[0] for v in quat], dtype=float).reshape(-1, 4))
 
 
 def text_log(batches: list) -> list[tuple[float, str]]:

@@ -92,6 +92,10 @@ class Recorder(Protocol):
 
     def close(self) -> None: ...
 
+    # Optional: ``motion(t, setpoint, feedback, phase)``, a tick outside the gait (the
+    # start-pose move, the safe stop's damping, the exit's replies); a recorder without
+    # it gets only the gait's ticks and the events.
+
 
 class NullRecorder:
     def tick(self, *args: object) -> None:
@@ -219,6 +223,17 @@ class Runtime:
         try:
             self.bus.exit_motor_mode()
         except Exception:  # noqa: BLE001, S110 - nothing was moved; the refusal is the news
+            pass
+
+    def _motion(self, setpoint: np.ndarray | None, feedback: np.ndarray | None,
+                phase: str) -> None:
+        """A tick outside the gait to the recorder (if it takes them); never raises."""
+        motion = getattr(self.rec, "motion", None)
+        if motion is None:
+            return
+        try:
+            motion(self.clock() - self._t0, setpoint, feedback, phase)
+        except Exception:  # noqa: BLE001, S110 - logging must never stop the robot
             pass
 
     def _event(self, t: float, text: str, level: str = "info") -> None:
@@ -396,6 +411,11 @@ class Runtime:
         step = self.s.start_speed * self.period
         deadline = self.clock()
         hold = int(self.s.settle_time * self.s.rate)
+        far = np.abs(np.asarray(q_to) - ref)
+        leg, j = np.unravel_index(int(np.argmax(far)), far.shape)
+        self._event(self.clock() - self._t0,
+                    f"start-pose move: largest {far.max():.3f} rad ({LEGS[leg]} {JOINTS[j]}) "
+                    f"at {self.s.start_speed:g} rad/s, then hold {self.s.settle_time:g} s")
         while True:
             self._check_signals()
             prev = ref
@@ -406,6 +426,7 @@ class Runtime:
                 if hold <= 0:
                     return
             deadline = self._wait(deadline + self.period)
+            self._motion(ref, self._fb, "start")
 
     def _run_gait(self, engine: GaitEngine, ref: np.ndarray) -> None:
         s, summ = self.s, self.summary
@@ -500,17 +521,30 @@ class Runtime:
             if in_motor_mode:
                 n = max(1, int(self.s.damping_time * self.s.rate))
                 deadline = self.clock()
-                hold = self.cal.to_raw(self._fb).reshape(12)
+                held = self._fb.copy()
+                hold = self.cal.to_raw(held).reshape(12)
+                self._event(self.clock() - self._t0, f"damping: kp 0, kd {self.damping_kd:g} "
+                            f"for {n} ticks, then exit motor mode")
                 for _ in range(n):
                     try:
-                        self.bus.cycle(hold, 0.0, 0.0, self.damping_kd, 0.0)
+                        res = self.bus.cycle(hold, 0.0, 0.0, self.damping_kd, 0.0)
                     except Exception:  # noqa: BLE001 - keep damping whatever the bus says
-                        pass
+                        res = None
+                    self._motion(held, self._model_feedback(res), "damping")
                     deadline += self.period
                     while self.realtime and (left := deadline - self.clock()) > 0:
                         time.sleep(min(left, 0.002))
         finally:
             self._exit_motor_mode()
+
+    def _model_feedback(self, res: CycleResult | None) -> np.ndarray | None:
+        """Model angles (4, 3) of a reply set (NaN where none), for the recording."""
+        if res is None or getattr(res, "position", None) is None:
+            return None
+        try:
+            return self.cal.to_model(np.asarray(res.position, dtype=float).reshape(4, 3))
+        except Exception:  # noqa: BLE001 - only for the recording
+            return None
 
     def _exit_motor_mode(self) -> None:
         """Exit motor mode on every servo: the ones that did not acknowledge are told again
@@ -524,11 +558,14 @@ class Runtime:
         strays0 = None if strays is None else np.array(strays, dtype=int)
         deadline = self.clock() + s.exit_deadline
         error: str | None = None
+        self._event(self.clock() - self._t0, "exit motor mode on all 12 servos (retried for "
+                    f"up to {s.exit_deadline:g} s)")
         for attempt in range(100_000):  # bounded even on a clock that does not move
             tries[pending] += 1
             try:
                 res = self.bus.exit_motor_mode(pending)
                 pending = [j for j in pending if j in res.missing]
+                self._motion(None, self._model_feedback(res), "exit")
             except Exception as exc:  # noqa: BLE001 - retried until the deadline
                 error = f"{type(exc).__name__}: {exc}"
             if not pending or (self.clock() >= deadline and attempt >= 2):
