@@ -47,8 +47,12 @@ def run(args: argparse.Namespace) -> int:
     if args.log:
         from firmware_tools.recording.rerun import RunRecorder
 
-        recorder = RunRecorder(args.log, robot, gait, args.rate)
-    res = physics_check(gait, robot, cycles=args.cycles, rate=args.rate, recorder=recorder)
+        recorder = RunRecorder(args.log, robot, gait, args.rate, physics=True)
+    try:
+        res = physics_check(gait, robot, cycles=args.cycles, rate=args.rate, recorder=recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()  # what is buffered, to the file
     if args.json:
         print(json.dumps(res.to_dict()))
     else:

@@ -131,7 +131,21 @@ class _Observer:
                 self.runtime.request_stop("fell")
                 self.runtime.abort("fell")
         if self.inner is not None:
+            self._world(t)
             self.inner.tick(tick, t, setpoint, feedback, grounded, targets)
+
+    def _world(self, t: float) -> None:
+        """MuJoCo's world to a recorder that takes it (``physics``): the body's pose, the
+        contacts with their normal forces and the joint torques, read only."""
+        physics = getattr(self.inner, "physics", None)
+        if physics is not None:
+            physics(t, *world_state(self.pm, self.d))
+
+    def motion(self, t: float, setpoint: object, feedback: object, phase: str) -> None:
+        motion = getattr(self.inner, "motion", None)
+        if motion is not None:
+            self._world(t)
+            motion(t, setpoint, feedback, phase)
 
     def event(self, t: float, text: str, level: str = "info") -> None:
         if self.inner is not None:
@@ -140,6 +154,26 @@ class _Observer:
     def close(self) -> None:
         if self.inner is not None:
             self.inner.close()
+
+
+def world_state(pm: PhysicsModel, d: object
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The torso's position and quaternion (w, x, y, z), the contact points (n, 3) and
+    their normal forces as vectors (n, 3, N, pointing up out of the floor), and the joint
+    torques the actuators apply (4, 3, N·m): what a viewer shows of the physics."""
+    mj = pm.mujoco
+    n = int(d.ncon)
+    points, forces = np.zeros((n, 3)), np.zeros((n, 3))
+    f6 = np.zeros(6)
+    for i in range(n):
+        c = d.contact[i]
+        mj.mj_contactForce(pm.model, d, i, f6)
+        normal = np.asarray(c.frame[:3])
+        points[i] = c.pos
+        forces[i] = f6[0] * (normal if normal[2] >= 0 else -normal)
+    torques = np.asarray(d.qfrc_actuator)[pm.dof_adr].reshape(4, 3)
+    return (np.array(d.xpos[pm.torso]), np.array(d.xquat[pm.torso]), points, forces,
+            torques.copy())
 
 
 def start_state(pm: PhysicsModel, gait: GaitTable) -> tuple[object, float]:
