@@ -10,8 +10,9 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
-from firmware_tools.recording.rerun import read_rrd, scalar_series, text_log
+from firmware_tools.recording.rerun import RunRecorder, read_rrd, scalar_series, text_log
 from firmware_tools.sim.reference import simulate
 from tests.conftest import GAITS, REPO_ROOT  # noqa: F401
 from tests.test_cli import cli
@@ -31,7 +32,8 @@ def test_simulate_log_has_a_row_per_step_with_the_simulated_joints(tmp_path, rob
     assert list(ticks) == [n for n, _, _ in steps] and len(ticks) == ev.steps
     np.testing.assert_array_equal(vals, [q[2, 1] for _, q, _ in steps])
     assert "/joints/RL/q2/feedback" not in data  # feedback only on the robot
-    for entity in ("/robot/legs", "/feet/FL", "/cg", "/support", "/stability/distance"):
+    for entity in ("/robot/legs", "/robot/feet/FL", "/robot/cg", "/robot/support",
+                   "/stability/distance", "/robot"):  # /robot: the body's pose
         assert sum(rb.num_rows for rb in data[entity]) == ev.steps
     texts = [t for _, t in text_log(data["/events"])]
     expected = [e.describe() for _, _, evs in steps for e in evs if e.kind != "advance"]
@@ -98,12 +100,14 @@ def test_replay_web_binds_to_localhost_only(tmp_path):
 
 
 def test_every_recording_carries_its_layout(tmp_path):
+    from firmware_tools.recording.layout import ROBOT_VIEW, TORQUE_VIEW
     from firmware_tools.recording.rerun import blueprint_views
 
     sim = tmp_path / "sim.rrd"
     assert cli("simulate", "trot-sprint", "--log", str(sim)).returncode == 0
     views = blueprint_views(sim)
-    assert "robot" in views and "events" in views and "stability distance (m)" in views
+    assert ROBOT_VIEW in views and "events" in views and "stability distance (m)" in views
+    assert TORQUE_VIEW not in views  # torques only on the physics
     for leg in ("FL", "FR", "RL", "RR"):  # one plot per leg, its three joints together
         assert f"{leg} joints: q1 q2 q3 setpoint (rad)" in views
     opt = tmp_path / "opt.rrd"
@@ -114,3 +118,236 @@ def test_every_recording_carries_its_layout(tmp_path):
     assert blueprint_views(opt) == ["score per generation: best so far, best 5, mean"]
     out = cli("replay", str(sim), "--summary").stdout
     assert "layout: 7 views (FL joints" in out
+
+
+# ------------------------------------------------- the whole run, in the world frame
+
+
+def _yaw(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Unwrapped yaw (rad) of rerun quaternions (x, y, z, w), computed here from the
+    rotation matrix's first column (not from the recorder's own formula)."""
+    x, y, z, w = quat_xyzw.T
+    return np.unwrap(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+class _DeadAt:
+    """A recorder wrapper that makes servo ``joint`` go silent at gait tick ``at``."""
+
+    def __init__(self, inner, servos, at, joint=0):
+        self.inner, self.servos, self.at, self.joint = inner, servos, at, joint
+
+    def tick(self, tick, *args):
+        if tick == self.at:
+            self.servos.inject(self.joint, "dead")
+        self.inner.tick(tick, *args)
+
+    def motion(self, *args):
+        self.inner.motion(*args)
+
+    def event(self, *args, **kwargs):
+        self.inner.event(*args, **kwargs)
+
+    def close(self):
+        self.inner.close()
+
+
+def test_the_start_move_and_the_safe_stop_are_in_the_recording(tmp_path, robot, trot_sprint):
+    from firmware_tools.calibration.file import random_mounting
+    from firmware_tools.runtime.loop import Runtime, RuntimeSettings
+    from hil.ideal import IdealServos
+    from tests.test_runtime import damping_ticks, start_pose
+
+    s = RuntimeSettings(cycles=20)
+    cal = random_mounting(np.random.default_rng(5), robot)
+    start = start_pose(trot_sprint)
+    q0 = start.copy()
+    q0[:, 1] += 0.12  # every q2 0.12 rad off the start pose: a real move to make
+    q0 = np.clip(q0, robot.q_min_array, robot.q_max_array)
+    servos = IdealServos(robot, s.rate, initial=cal.to_raw(q0).reshape(12))
+    log = tmp_path / "run.rrd"
+    rec = _DeadAt(RunRecorder(log, robot, trot_sprint, s.rate), servos, at=10)
+    rt = Runtime(trot_sprint, robot, cal, servos, s, rec, clock=servos.clock, realtime=False)
+    summary = rt.run()
+    rec.close()
+    assert summary.stop.startswith("safe stop: servo FL q1")
+    data = read_rrd(log)
+    events = text_log(data["/events"])
+    texts = [t for _, t in events]
+    t_at_start = next(t for t, x in events if x == "at start pose, four feet down")
+    t_fault = next(t for t, x in events if x.startswith("FAULT"))
+    move = next(x for x in texts if x.startswith("start-pose move"))
+    assert "largest 0.120 rad" in move and "q2" in move
+    damping = next(i for i, x in enumerate(texts) if x.startswith("damping: kp 0"))
+    assert texts.index(next(x for x in texts if x.startswith("FAULT"))) < damping
+    assert damping < texts.index("exit motor mode on all 12 servos (retried for up to 1 s)")
+    # the move: from the reading to the start pose at the start speed, then the hold
+    step = s.start_speed / s.rate
+    for leg_i, leg in enumerate(("FL", "FR", "RL", "RR")):
+        for j, jn in enumerate(("q1", "q2", "q3")):
+            t, sp = scalar_series(data[f"/joints/{leg}/{jn}/setpoint"], index="time")
+            before = t < t_at_start - 1e-9
+            moving = sp[before]
+            assert abs(moving[0] - q0[leg_i, j]) <= step + 1e-12
+            assert np.all(np.abs(np.diff(moving)) <= step + 1e-12)
+            assert moving[-1] == start[leg_i, j]
+            ft, fb = scalar_series(data[f"/joints/{leg}/{jn}/feedback"], index="time")
+            assert np.sum(ft < t_at_start - 1e-9) == len(moving)  # feedback on every tick
+            # the damping: the held pose, kp 0, as many rows as damping ticks
+            after = t > t_fault + 1e-9
+            assert np.sum(after) == damping_ticks(s)
+            np.testing.assert_allclose(sp[after], sp[after][0], atol=0)
+            n_fb = np.sum(ft > t_fault + 1e-9)
+            if (leg_i, j) == (0, 0):
+                assert n_fb == 0  # the dead servo: no feedback, none made up
+            else:
+                assert n_fb >= damping_ticks(s) + 1  # + the exit's replies
+    # every command of the move is in the recording (the last one's replies are the gait's
+    # first tick's), and every damping command: the setpoints the servos were sent
+    n_damp = damping_ticks(s)
+    n_move = len(servos.commands) - summary.ticks - n_damp
+    sent = np.array([cal.to_model(c.position.reshape(4, 3)) for c in servos.commands])
+    for leg_i, leg in enumerate(("FL", "FR", "RL", "RR")):
+        t, sp = scalar_series(data[f"/joints/{leg}/q2/setpoint"], index="time")
+        np.testing.assert_allclose(sp[t < t_at_start - 1e-9], sent[:n_move - 1, leg_i, 1],
+                                   atol=1e-12)
+        np.testing.assert_allclose(sp[t > t_fault + 1e-9], sent[-n_damp:, leg_i, 1],
+                                   atol=1e-12)
+    assert all(np.all(c.kp == 0.0) for c in servos.commands[-n_damp:])
+    # the tick timeline stays the gait's (the last gait tick's replies were the fault)
+    ticks, _ = scalar_series(data["/joints/FL/q2/setpoint"])
+    assert list(ticks) == list(range(1, summary.ticks))
+
+
+@pytest.mark.parametrize("name", ["sprint", "rotation"])
+def test_the_run_moves_the_body_in_the_world_as_the_model_says(tmp_path, robot, name):
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.recording.rerun import body_poses
+    from firmware_tools.runtime.loop import RuntimeSettings
+    from tests.test_runtime import ideal_run
+
+    gait = load_gait(GAITS / f"{name}.yaml", robot)
+    s = RuntimeSettings(cycles=3)
+    log = tmp_path / "run.rrd"
+    summary, _, _ = ideal_run(robot, gait, s, recorder=RunRecorder(log, robot, gait, s.rate))
+    assert summary.exit_code == 0 and summary.cycles == 3
+    data = read_rrd(log)
+    t, pos, quat = body_poses(data["/robot"], index="time")
+    ends = [tt for tt, x in text_log(data["/events"]) if x == "cycle complete"]
+    i = int(np.searchsorted(t, ends[-1]))
+    assert abs(t[i] - ends[-1]) < 1e-9
+    expected = 3 * summary.travel_per_cycle  # the model's distance (m) or angle (rad)
+    yaw = _yaw(quat)
+    if name == "sprint":
+        moved, other = pos[i, 0] - pos[0, 0], abs(yaw[i] - yaw[0])
+        assert other < 0.05
+        assert abs(pos[i, 1] - pos[0, 1]) < 0.02
+    else:
+        moved, other = yaw[i] - yaw[0], float(np.hypot(*(pos[i, :2] - pos[0, :2])))
+        assert other < 0.02
+    # integrated from the grounded feet: within 10 % of the model's travel per cycle
+    assert expected > 0 and abs(moved - expected) < 0.10 * expected, (moved, expected)
+    # the path follows the body
+    paths = [e for e in data if e.startswith("/world/path/")]
+    assert paths
+    from firmware_tools.recording.rerun import component_series
+
+    _, strips = component_series(data[sorted(paths)[-1]], "LineStrips3D:strips")
+    last = np.array(strips[-1][0])
+    np.testing.assert_allclose(last[-1], pos[-1], atol=0.0021)  # PATH_STEP + float32
+    # the body stands on the floor (z = 0): the grounded feet touch it
+    assert np.all(pos[:, 2] > 0.05)
+
+
+@pytest.mark.parametrize("name", ["sprint", "rotation"])
+def test_physics_log_has_mujocos_body_contacts_and_torques(tmp_path, robot, name):
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.physics.check import physics_run
+    from firmware_tools.physics.model import PhysicsModel
+    from firmware_tools.recording.layout import PHYSICS_ROBOT_VIEW, TORQUE_VIEW
+    from firmware_tools.recording.rerun import blueprint_views, body_poses, component_series
+
+    gait = load_gait(GAITS / f"{name}.yaml", robot)
+    log = tmp_path / "p.rrd"
+    rec = RunRecorder(log, robot, gait, 200.0, physics=True)
+    try:
+        res, summary = physics_run(gait, robot, cycles=3, recorder=rec)
+    finally:
+        rec.close()
+    assert not res.fell
+    data = read_rrd(log)
+    assert PHYSICS_ROBOT_VIEW in blueprint_views(log) and TORQUE_VIEW in blueprint_views(log)
+    ticks, pos, quat = body_poses(data["/robot"])
+    assert list(ticks) == list(range(1, summary.ticks + 1))
+    # the physics result measures from the first gait tick to the tick that completes the
+    # last cycle asked for; the same, computed here from the recorded poses
+    ends = [tick for tick, e in summary.events if e.describe() == "cycle complete"]
+    i = list(ticks).index(ends[res.cycles - 1])
+    yaw = _yaw(quat)
+    assert abs((pos[i, 0] - pos[0, 0]) - res.distance) < 1e-4  # float32 in the file
+    assert abs((pos[i, 1] - pos[0, 1]) - res.drift) < 1e-4
+    assert abs((yaw[i] - yaw[0]) - res.yaw) < 1e-3
+    if name == "sprint":
+        assert res.distance > 0.1  # it travelled
+    else:
+        assert res.yaw > 0.5  # it turned
+    # contacts: on the floor (z ~ 0), normal forces up, on average the robot's weight
+    _, pts = component_series(data["/world/contacts"], "Points3D:positions")
+    _, arrows = component_series(data["/world/contact_forces"], "Arrows3D:vectors")
+    assert len(pts) == len(arrows) >= summary.ticks
+    z = np.concatenate([np.array(p, dtype=float).reshape(-1, 3)[:, 2] for p in pts if p])
+    assert np.all(np.abs(z) < 0.005)
+    fz = np.array([np.array(a, dtype=float).reshape(-1, 3)[:, 2].sum() / 0.01 if a else 0.0
+                   for a in arrows])  # arrows are 1 cm per N
+    assert np.all(fz >= -1e-6)
+    pm = PhysicsModel(robot)
+    weight = float(pm.model.body_mass.sum()) * 9.81
+    assert abs(fz.mean() - weight) < 0.15 * weight, (fz.mean(), weight)
+    # joint torques: one series per joint, a tick each, loaded in stance
+    for leg in ("FL", "FR", "RL", "RR"):
+        for jn in ("q1", "q2", "q3"):
+            tt, tau = scalar_series(data[f"/torques/{leg}/{jn}"])
+            assert list(tt) == list(ticks) and np.all(np.isfinite(tau))
+        assert np.abs(scalar_series(data[f"/torques/{leg}/q2"])[1]).max() > 0.05
+
+
+@pytest.mark.parametrize("display", [None, ":999"])
+def test_replay_without_a_display_says_to_use_web(tmp_path, display):
+    """No $DISPLAY / $WAYLAND_DISPLAY: refused before the viewer starts; a display that
+    cannot be opened (the viewer dies with winit's error): the same one line."""
+    log = tmp_path / "sim.rrd"
+    assert cli("simulate", "trot-sprint", "--log", str(log)).returncode == 0
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")}
+    if display:
+        env["DISPLAY"] = display
+    res = subprocess.run([sys.executable, "-m", "firmware_tools", "replay", str(log),
+                          "--grpc-port", str(free_port())], cwd=REPO_ROOT, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert f"replay {log} --web" in lines[0] and "cannot open a window" in lines[0]
+    if display:
+        assert "X server" in lines[0]  # what the viewer said, in a word
+
+
+def test_the_native_viewer_binds_its_port_to_localhost(tmp_path, monkeypatch):
+    """The command the native viewer gets: the data port on 127.0.0.1 (rerun's default
+    is 0.0.0.0), on the --grpc-port given."""
+    from firmware_tools.cli import replay
+
+    log = tmp_path / "sim.rrd"
+    assert cli("simulate", "trot-sprint", "--log", str(log)).returncode == 0
+    seen = {}
+
+    def fake(cmd, env, path):
+        seen["cmd"] = cmd
+        return 0
+
+    monkeypatch.setattr(replay, "native_viewer", fake)
+    monkeypatch.setenv("DISPLAY", ":0")
+    from firmware_tools.cli import main
+
+    assert main(["replay", str(log), "--grpc-port", "12345"]) == 0
+    cmd = seen["cmd"]
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and cmd[cmd.index("--port") + 1] == "12345"
