@@ -7,7 +7,8 @@ support; on the physics also MuJoCo's contacts and their normal forces) beside o
 plot per leg holding the setpoints and feedback of its three joints together, the
 events table, and the stability distance (and on the physics the joint torques); an
 optimisation as one plot of best-so-far, the 5 best and the mean. The time panel opens
-on the ``time`` timeline, which holds the whole run (start-pose move and stop too).
+on the ``time`` timeline, which holds the whole run (start-pose move and stop too),
+at its end (the plots whole; scrub back from there).
 """
 
 from __future__ import annotations
@@ -31,20 +32,32 @@ def run_blueprint(with_feedback: bool = True, physics: bool = False) -> Any:
     """The layout of a run, a simulation (``with_feedback=False``) or a physics check
     (``physics=True``: the contacts in the 3D view, a joint torque plot)."""
     import rerun.blueprint as rrb
+    import rerun.blueprint.encodings as rrbe
 
-    legs = [rrb.TimeSeriesView(origin=f"/joints/{leg}", name=leg_view_name(leg, with_feedback))
-            for leg in LEGS]
-    robot = rrb.Spatial3DView(origin="/", contents=["/robot/**", "/world/**"],
-                              name=PHYSICS_ROBOT_VIEW if physics else ROBOT_VIEW)
-    below = [rrb.TextLogView(origin="/events", name="events"),
+    legend = rrb.PlotLegend(corner="RightTop")
+    legs = [rrb.TimeSeriesView(origin=f"/joints/{leg}", name=leg_view_name(leg, with_feedback),
+                               plot_legend=legend) for leg in LEGS]
+    # The floor as the view's own grid (10 cm), the camera behind and left of the start,
+    # following the body as it travels.
+    robot = rrb.Spatial3DView(
+        origin="/", contents=["/robot/**", "/world/**"],
+        name=PHYSICS_ROBOT_VIEW if physics else ROBOT_VIEW,
+        line_grid=rrb.LineGrid3D(visible=True, spacing=0.1),
+        eye_controls=rrb.EyeControls3D(position=(-0.4, -0.55, 0.32), look_target=(0.0, 0.0, 0.08),
+                                       eye_up=(0.0, 0.0, 1.0), tracking_entity="/robot"))
+    events = rrb.TextLogView(origin="/events", name="events", columns=rrb.TextLogColumns(
+        timeline_columns=[rrbe.TimelineColumn("time")],
+        text_log_columns=[rrbe.TextLogColumn("entitypath", visible=False),
+                          rrbe.TextLogColumn("loglevel"), rrbe.TextLogColumn("body")]))
+    below = [events,
              rrb.TimeSeriesView(origin="/stability", name="stability distance (m)")]
     shares = [3, 2, 1]
     if physics:
-        below.append(rrb.TimeSeriesView(origin="/torques", name=TORQUE_VIEW))
+        below.append(rrb.TimeSeriesView(origin="/torques", name=TORQUE_VIEW, plot_legend=legend))
         shares = [3, 2, 1, 1]
     left = rrb.Vertical(robot, *below, row_shares=shares)
     return rrb.Blueprint(rrb.Horizontal(left, rrb.Vertical(*legs), column_shares=[3, 2]),
-                         rrb.TimePanel(state="collapsed", timeline="time"),
+                         rrb.TimePanel(state="collapsed", timeline="time", play_state="following"),
                          collapse_panels=True)
 
 

@@ -147,6 +147,9 @@ def analytics_off_env(env: Mapping[str, str] | None = None,
 
 GROUNDED = np.array([40, 180, 70, 255], dtype=np.uint8)
 SWING = np.array([240, 140, 30, 255], dtype=np.uint8)
+# q1, q2, q3 in every leg's plot: feedback in these, setpoints darker and thinner
+JOINT_COLORS = [np.array(c, dtype=np.uint8) for c in
+                ((240, 90, 80, 255), (90, 210, 90, 255), (90, 150, 250, 255))]
 FORCE_SCALE = 0.01  # m of arrow per N of contact normal force
 PATH_STEP = 0.002  # m: the body's path keeps a point when the body moved this far
 PATH_PIECE = 256  # points per path entity (a piece is re-sent as it grows)
@@ -245,6 +248,7 @@ class RunRecorder:
         self.events: list[tuple[float, str, str]] = []
         self._closed = False
         self._world: tuple | None = None  # the physics state for the next tick / motion
+        self._mbuf: list[tuple] = []  # ticks outside the gait, buffered
         # the worker's state: the integrated pose, the last row's feet, the path
         self._pose = (0.0, 0.0, 0.0)
         self._last: tuple[np.ndarray, np.ndarray] | None = None
@@ -257,18 +261,14 @@ class RunRecorder:
         body = [m[0], m[1], m[3], m[2], m[0]]  # FL, FR, RR, RL: the hip mounts
         rec.log("robot/body", rr.LineStrips3D([body], colors=[[120, 120, 200, 255]]),
                 static=True)
-        g = np.linspace(-1.0, 1.0, 11)
-        grid = [[[v, -1.0, 0.0], [v, 1.0, 0.0]] for v in g] + \
-               [[[-1.0, v, 0.0], [1.0, v, 0.0]] for v in g]
-        rec.log("world/ground", rr.LineStrips3D(grid, colors=[[90, 90, 90, 255]],
-                                                radii=[0.0005]), static=True)
         for leg in LEGS:
-            for j in JOINTS:
-                rec.log(f"joints/{leg}/{j}/setpoint", rr.SeriesLines(names=f"{leg} {j} setpoint"),
-                        static=True)
+            for j, color in zip(JOINTS, JOINT_COLORS, strict=True):
+                rec.log(f"joints/{leg}/{j}/setpoint", rr.SeriesLines(
+                    names=f"{leg} {j} setpoint", colors=[color // 2 + 64], widths=[1.0]),
+                    static=True)
                 if with_feedback:
-                    rec.log(f"joints/{leg}/{j}/feedback",
-                            rr.SeriesLines(names=f"{leg} {j} feedback"), static=True)
+                    rec.log(f"joints/{leg}/{j}/feedback", rr.SeriesLines(
+                        names=f"{leg} {j} feedback", colors=[color], widths=[2.0]), static=True)
                 if physics:
                     rec.log(f"torques/{leg}/{j}", rr.SeriesLines(names=f"{leg} {j} torque"),
                             static=True)
@@ -287,6 +287,8 @@ class RunRecorder:
     def tick(self, tick: int, t: float, setpoint: np.ndarray, feedback: np.ndarray | None,
              grounded: np.ndarray, targets: np.ndarray) -> None:
         world, self._world = self._world, None
+        if self._mbuf:
+            self._flush_motion()
         self._buf.append((tick, t, setpoint.copy(),
                           None if feedback is None else feedback.copy(), grounded.copy(), world))
         self.ticks += 1
@@ -298,13 +300,21 @@ class RunRecorder:
                phase: str) -> None:
         """One tick outside the gait (``phase``: the start-pose move, the damping of a
         safe stop, the exit's replies): joints and legs on the ``time`` timeline only,
-        so the ``tick`` timeline stays the gait's."""
+        so the ``tick`` timeline stays the gait's. Buffered like the ticks."""
         world, self._world = self._world, None
-        if self._buf:  # keep the rows in time order
+        if self._buf:  # the gait's rows first: the worker sends in order
             self._queue.put(self._buf)
             self._buf = []
-        self._queue.put(("motion", t, None if setpoint is None else np.array(setpoint, float),
-                         None if feedback is None else np.array(feedback, float), phase, world))
+        self._mbuf.append((t, None if setpoint is None else np.array(setpoint, float),
+                           None if feedback is None else np.array(feedback, float), phase,
+                           world))
+        if len(self._mbuf) >= self._interval_ticks:
+            self._flush_motion()
+
+    def _flush_motion(self) -> None:
+        if self._mbuf:
+            self._queue.put(("motion", self._mbuf))
+            self._mbuf = []
 
     def event(self, t: float, text: str, level: str = "info") -> None:
         rr = self.rr
@@ -321,6 +331,7 @@ class RunRecorder:
         if self._buf:
             self._queue.put(self._buf)
             self._buf = []
+        self._flush_motion()
         self._queue.put(None)
         self._worker.join(timeout=30)
         self.rec.flush()
@@ -339,40 +350,52 @@ class RunRecorder:
                     self.rec.set_time("tick", sequence=tick)
                     self.rec.log("events", self.rr.TextLog(text, level=lvl))
                 elif isinstance(item, tuple):
-                    self._send_motion(*item[1:])
+                    self._send_motion(item[1])
                 else:
                     self._send_batch(item)
             except Exception as exc:  # noqa: BLE001 - logging must never stop the robot
                 self.rec.log("events", self.rr.TextLog(f"logging error: {exc}",
                                                        level=self.rr.TextLogLevel.WARN))
 
-    def _send_motion(self, t: float, sp: np.ndarray | None, fb: np.ndarray | None, phase: str,
-                     world: tuple | None) -> None:
+    def _send_motion(self, rows: list[tuple]) -> None:
+        """Ticks outside the gait, on the ``time`` timeline only (see :meth:`motion`)."""
         rr, rec = self.rr, self.rec
-        rec.reset_time()
-        rec.set_time("time", duration=t)
+        times = np.array([r[0] for r in rows], dtype=np.float64)
+        nan = np.full((4, 3), np.nan)
+        sp = np.array([nan if r[1] is None else r[1] for r in rows])
+        fb = np.array([nan if r[2] is None else r[2] for r in rows])
         for i, leg in enumerate(LEGS):
             for j, jn in enumerate(JOINTS):
-                if sp is not None:
-                    rec.log(f"joints/{leg}/{jn}/setpoint", rr.Scalars(sp[i, j]))
-                if fb is not None and self.with_feedback and np.isfinite(fb[i, j]):
-                    rec.log(f"joints/{leg}/{jn}/feedback", rr.Scalars(fb[i, j]))
-        pose = fb if fb is not None and np.isfinite(fb).all() else sp
-        if pose is None:
+                for what, v in (("setpoint", sp), ("feedback", fb)):
+                    if what == "feedback" and not self.with_feedback:
+                        continue
+                    ok = np.isfinite(v[:, i, j])
+                    if ok.any():
+                        rec.send_columns(f"joints/{leg}/{jn}/{what}",
+                                         indexes=[rr.TimeColumn("time", duration=times[ok])],
+                                         columns=rr.Scalars.columns(scalars=v[ok, i, j]))
+        pose = np.where(np.isfinite(fb), fb, sp)
+        ok = np.isfinite(pose).all(axis=(1, 2))
+        if not ok.any():
             return
-        pts = kinematics.leg_points(pose, self.robot)
-        rec.log("robot/legs", rr.LineStrips3D(list(pts)))
-        feet = pts[:, 3, :]
+        n = int(ok.sum())
+        idx = [rr.TimeColumn("time", duration=times[ok])]
+        pts = kinematics.leg_points(pose[ok], self.robot)  # (n, 4, 4, 3)
+        rec.send_columns("robot/legs", indexes=idx, columns=rr.LineStrips3D.columns(
+            strips=list(pts.reshape(n * 4, 4, 3))).partition([4] * n))
         for i, leg in enumerate(LEGS):
-            rec.log(f"robot/feet/{leg}", rr.Points3D(feet[i:i + 1], radii=self.robot.r_e,
-                                               colors=[GROUNDED]))
-        if world is not None:
-            self._send_world(np.array([t]), [world])
+            rec.send_columns(f"robot/feet/{leg}", indexes=idx, columns=rr.Points3D.columns(
+                positions=pts[:, i, 3], colors=np.tile(GROUNDED, (n, 1)),
+                radii=np.full(n, self.robot.r_e)))
+        worlds = [r[4] for r, good in zip(rows, ok, strict=True) if good]
+        if all(w is not None for w in worlds):
+            self._send_world(times[ok], worlds)
             return
-        x, y, yaw = self._pose
-        z = self._z if np.isfinite(self._z) else -float(feet[:, 2].mean()) + self.robot.r_e
-        tr = rr.Transform3D(translation=[x, y, z], quaternion=_yaw_quat(np.array([yaw]))[0])
-        rec.log("robot", tr)
+        x, y, yaw = self._pose  # outside the gait the body stands where it was
+        z = self._z if np.isfinite(self._z) else \
+            -float(pts[0, :, 3, 2].mean()) + self.robot.r_e
+        rec.send_columns("robot", indexes=idx, columns=rr.Transform3D.columns(
+            translation=np.tile([x, y, z], (n, 1)), quaternion=_yaw_quat(np.full(n, yaw))))
 
     def _send_world(self, times: np.ndarray, worlds: list[tuple],
                     ticks: np.ndarray | None = None) -> np.ndarray:
