@@ -15,9 +15,10 @@ from firmware_tools.io.errors import UserError
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = command_parser(sub, "replay",
-        description="Open a recording in the rerun viewer; --web serves rerun's web viewer on "
-        "127.0.0.1 only and prints the URL; --summary prints the entities, row counts, time "
-        "span and events without any viewer.")
+        description="Open a recording in the rerun viewer (its data port on 127.0.0.1; it "
+        "needs a display, else use --web); --web serves rerun's web viewer on 127.0.0.1 only "
+        "and prints the URL; --summary prints the entities, row counts, time span, layout and "
+        "events without any viewer.")
     p.add_argument("rrd", metavar="FILE.rrd")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
