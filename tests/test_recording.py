@@ -290,18 +290,23 @@ def test_physics_log_has_mujocos_body_contacts_and_torques(tmp_path, robot, name
         assert res.distance > 0.1  # it travelled
     else:
         assert res.yaw > 0.5  # it turned
-    # contacts: on the floor (z ~ 0), normal forces up, on average the robot's weight
-    _, pts = component_series(data["/world/contacts"], "Points3D:positions")
-    _, arrows = component_series(data["/world/contact_forces"], "Arrows3D:vectors")
-    assert len(pts) == len(arrows) >= summary.ticks
+    # contacts: on the floor (z ~ 0), normal forces up; standing still at the end of the
+    # start-pose hold they carry the robot's weight, and over the gait on average too
+    # (sampled once per tick, so short impacts are missed: a loose bound)
+    _, pts = component_series(data["/world/contacts"], "Points3D:positions", index="time")
+    t, arrows = component_series(data["/world/contact_forces"], "Arrows3D:vectors",
+                                 index="time")
+    assert len(pts) == len(arrows) > summary.ticks  # the start move's rows too
     z = np.concatenate([np.array(p, dtype=float).reshape(-1, 3)[:, 2] for p in pts if p])
     assert np.all(np.abs(z) < 0.005)
     fz = np.array([np.array(a, dtype=float).reshape(-1, 3)[:, 2].sum() / 0.01 if a else 0.0
                    for a in arrows])  # arrows are 1 cm per N
     assert np.all(fz >= -1e-6)
-    pm = PhysicsModel(robot)
-    weight = float(pm.model.body_mass.sum()) * 9.81
-    assert abs(fz.mean() - weight) < 0.15 * weight, (fz.mean(), weight)
+    weight = float(PhysicsModel(robot).model.body_mass.sum()) * 9.81
+    t_at_start = next(tt for tt, x in text_log(data["/events"]) if x.startswith("at start"))
+    standing = fz[t < t_at_start - 1e-9][-10:]
+    np.testing.assert_allclose(standing, weight, rtol=0.02)
+    assert abs(fz[t > t_at_start].mean() - weight) < 0.3 * weight, (fz.mean(), weight)
     # joint torques: one series per joint, a tick each, loaded in stance
     for leg in ("FL", "FR", "RL", "RR"):
         for jn in ("q1", "q2", "q3"):
