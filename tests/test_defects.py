@@ -497,10 +497,11 @@ def test_the_viewer_replay_starts_has_analytics_off(user_home, tmp_path, monkeyp
     monkeypatch.setenv("HOME", env["HOME"])
     started = {}
 
-    def execve(path, argv, child_env):
-        started.update(path=path, argv=argv, env=child_env)
+    def native_viewer(argv, child_env, path):  # the native viewer, started as a child
+        started.update(path=argv[0], argv=argv, env=child_env)
         raise SystemExit(0)
-    monkeypatch.setattr(replay.os, "execve", execve)
+    monkeypatch.setattr(replay, "native_viewer", native_viewer)
+    monkeypatch.setenv("DISPLAY", ":0")  # without one, replay says to use --web
     log = tmp_path / "x.rrd"
     log.write_bytes(b"")
     with pytest.raises(SystemExit):
