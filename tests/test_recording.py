@@ -192,7 +192,9 @@ def test_the_start_move_and_the_safe_stop_are_in_the_recording(tmp_path, robot, 
             assert moving[-1] == start[leg_i, j]
             ft, fb = scalar_series(data[f"/joints/{leg}/{jn}/feedback"], index="time")
             assert np.sum(ft < t_at_start - 1e-9) == len(moving)  # feedback on every tick
+            # the last gait command (its replies were the fault) at the fault's time, then
             # the damping: the held pose, kp 0, as many rows as damping ticks
+            assert np.sum(np.abs(t - t_fault) < 1e-9) == 1
             after = t > t_fault + 1e-9
             assert np.sum(after) == damping_ticks(s)
             np.testing.assert_allclose(sp[after], sp[after][0], atol=0)
@@ -210,7 +212,7 @@ def test_the_start_move_and_the_safe_stop_are_in_the_recording(tmp_path, robot, 
         t, sp = scalar_series(data[f"/joints/{leg}/q2/setpoint"], index="time")
         np.testing.assert_allclose(sp[t < t_at_start - 1e-9], sent[:n_move - 1, leg_i, 1],
                                    atol=1e-12)
-        np.testing.assert_allclose(sp[t > t_fault + 1e-9], sent[-n_damp:, leg_i, 1],
+        np.testing.assert_allclose(sp[t > t_fault - 1e-9], sent[-n_damp - 1:, leg_i, 1],
                                    atol=1e-12)
     assert all(np.all(c.kp == 0.0) for c in servos.commands[-n_damp:])
     # the tick timeline stays the gait's (the last gait tick's replies were the fault)

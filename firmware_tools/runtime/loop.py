@@ -158,6 +158,9 @@ class Runtime:
         self.watchdog = act.watchdog
         self._last_send: float | None = None
         self._start: np.ndarray | None = None
+        # The last gait setpoint sent whose tick is not recorded yet: a fault found in its
+        # replies puts it in the recording from the safe stop.
+        self._unrecorded: np.ndarray | None = None
 
     # ---------------------------------------------------------------- control
     def request_stop(self, why: str = "stop requested") -> None:
@@ -462,6 +465,7 @@ class Runtime:
                         self.rec.event(t_sent, ev.describe())
                 summ.cycles = engine.cycles
                 self.rec.tick(tick, t_sent, ref, self._fb, engine.grounded, engine.k)
+                self._unrecorded = None
                 self.supervisor.tracking(self._fb, ref, self._fresh)
                 summ.max_tracking_error = self.supervisor.max_tracking_error
                 self.supervisor.reach(self._ref_on_target, at_target, self._fb, target)
@@ -500,6 +504,7 @@ class Runtime:
             ref = motor_step(ref, target, self.step)
             self._send(ref, prev, self.kp, self.kd)
             t_sent = self.clock() - self._t0
+            self._unrecorded = ref  # until its replies are recorded with it
             tick = summ.ticks = tick + 1
             if self.on_status is not None and tick % self.status_every == 0:
                 self.on_status(self.status(now - gait_t0))
@@ -517,6 +522,9 @@ class Runtime:
         summ.stop = f"safe stop: {reason}"
         summ.fail(EXIT_FAULT)
         self._event(self.clock() - self._t0, f"FAULT: {reason}; safe stop", "error")
+        if self._unrecorded is not None:
+            self._motion(self._unrecorded, self._fb, "fault")
+            self._unrecorded = None
         try:
             if in_motor_mode:
                 n = max(1, int(self.s.damping_time * self.s.rate))
