@@ -1,4 +1,6 @@
-"""upload: one test per refusal reason; a refused gait leaves the store as it was."""
+"""upload: one test per refusal reason; a refused gait leaves the store as it was.
+
+The shipped gaits carry no robustness report, so installing one needs --force."""
 
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ def setup(tmp_path, robot):
     Calibration.identity(robot).save(cal)
     store = tmp_path / "store"
     res = cli("upload", str(GAITS / "trot-sprint.yaml"), "--calibration", str(cal), "--store",
-              str(store))
+              str(store), "--force")
     assert res.returncode == 0, res.stderr
     return tmp_path, cal, store
 
@@ -26,7 +28,7 @@ def snapshot(store):
     return {p.name: p.read_bytes() for p in sorted(store.iterdir())}
 
 
-def refused(setup, data_or_path, words, calibration=None):
+def refused(setup, data_or_path, words, calibration=None, options=()):
     tmp, cal, store = setup
     before = snapshot(store)
     if isinstance(data_or_path, dict):
@@ -35,7 +37,7 @@ def refused(setup, data_or_path, words, calibration=None):
     else:
         path = data_or_path
     res = cli("upload", str(path), "--calibration", str(calibration or cal), "--store",
-              str(store))
+              str(store), *options)
     assert res.returncode == 2, res.stdout
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], res.stderr
@@ -49,7 +51,7 @@ def gait_data(name="trot-sprint"):
 def test_installs_and_lists(setup):
     tmp, cal, store = setup
     res = cli("upload", str(GAITS / "sprint.yaml"), "--calibration", str(cal), "--store",
-              str(store))
+              str(store), "--force")
     assert res.returncode == 0
     res = cli("upload", "--list", "--store", str(store))
     score = gait_data("sprint")["evaluation"]["score"]
@@ -111,6 +113,138 @@ def test_refuses_a_calibration_for_another_robot(setup, robot):
 
 def test_installs_a_shipped_gait_by_name(setup):
     tmp, cal, store = setup
-    res = cli("upload", "rotation", "--calibration", str(cal), "--store", str(store))
+    res = cli("upload", "rotation", "--calibration", str(cal), "--store", str(store), "--force")
     assert res.returncode == 0, res.stderr
     assert (store / "rotation.yaml").read_bytes() == (GAITS / "rotation.yaml").read_bytes()
+
+
+# ------------------------------------------------------------------ the robustness gate
+
+
+def with_report(tmp, robot, success=0.75, runs=8, name="rob", **changes):
+    """trot-rotation with a hand-made robustness report (``changes`` edit it)."""
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.runtime.store import motion_sha256
+
+    d = gait_data("trot-rotation")
+    d["name"] = name
+    gait = load_gait(GAITS / "trot-rotation.yaml", robot)
+    rep = {"cycles": 20, "seed": 1, "motion_sha256": motion_sha256(gait),
+           "random": {"runs": runs, "success_50": 1.0, "success_70": success, "falls": 0,
+                      "faults": 0, "speed_quantiles": {"p10": 0.41, "p20": 0.43, "p50": 0.47,
+                                                       "p90": 0.5}},
+           "fixed": {"runs": 17, "success_70": 0.5},
+           "long": {"cycles": 60, "ratio": 0.81, "fell": False, "yaw_deg": 2.0,
+                    "reason": None}}
+    for k, v in changes.items():
+        if v is None:
+            rep.pop(k)
+        else:
+            rep[k] = v
+    d.setdefault("evaluation", {})["robustness"] = rep
+    path = tmp / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(d))
+    return path
+
+
+def test_refuses_a_gait_with_no_robustness_report_naming_the_command(setup):
+    tmp, _, _ = setup
+    path = tmp / "plain.yaml"
+    path.write_bytes((GAITS / "trot-rotation.yaml").read_bytes())
+    refused(setup, path, f"no robustness report (evaluation.robustness), so it is not shown "
+            f"to walk on robots other than the nominal one; make one: `firmware-tools "
+            f"robustness {path} --write`")
+
+
+def test_a_shipped_gait_without_a_report_is_refused_with_how_to_make_one(setup):
+    refused(setup, GAITS / "sprint.yaml", "then `firmware-tools robustness ./sprint.yaml "
+            "--write` (or upload --force)")
+
+
+def test_refuses_a_gait_below_the_success_threshold_naming_figure_and_threshold(setup, robot):
+    path = with_report(setup[0], robot, success=0.625)
+    refused(setup, path, "success 62% of 8 random robots at 70 % of the model's speed, below "
+            "the threshold 70% (--min-success)")
+    refused(setup, path, "below the threshold 80%", options=("--min-success", "80%"))
+
+
+def test_installs_a_gait_at_the_threshold_and_prints_its_robustness(setup, robot):
+    tmp, cal, store = setup
+    path = with_report(tmp, robot, success=0.625)
+    res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),
+              "--min-success", "0.6")
+    assert res.returncode == 0, res.stderr
+    assert "installed 'rob'" in res.stdout and res.stderr == ""
+    line = res.stdout.strip().splitlines()[-1]
+    for words in ("random 8 robots: success 62% at 70 % of the model's speed (100% at 50 %)",
+                  "speed p10 0.410 p50 0.470 p90 0.500 m/s", "fixed set 50%",
+                  "60-cycle run 81%"):
+        assert words in line, line
+    assert "rob" in {p.stem for p in store.iterdir()}
+
+
+def test_force_installs_a_refused_gait_with_a_warning(setup, robot):
+    tmp, cal, store = setup
+    for path, words in ((with_report(tmp, robot, success=0.25), "below the threshold 70%"),
+                        (GAITS / "rotation.yaml", "no robustness report")):
+        res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),
+                  "--force")
+        assert res.returncode == 0, res.stderr
+        warning = res.stderr.strip().splitlines()
+        assert len(warning) == 1 and warning[0].startswith("warning: installed with --force")
+        assert words in warning[0]
+    assert {"rob.yaml", "rotation.yaml"} <= {p.name for p in store.iterdir()}
+
+
+def test_refuses_a_report_made_for_other_waypoints(setup, robot):
+    path = with_report(setup[0], robot)
+    d = yaml.safe_load(path.read_text())
+    d["legs"]["FL"][0][0] += 1e-9  # any change of the motion makes the report another gait's
+    path.write_text(yaml.safe_dump(d))
+    refused(setup, path, "evaluation.robustness was made for other waypoints")
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"random": None}, "evaluation.robustness.random: missing"),
+    ({"random": {"runs": 8, "success_50": 1.0, "success_70": 1.5}},
+     "evaluation.robustness.random.success_70: must be a fraction in [0, 1], got the number 1.5"),
+    ({"random": {"runs": 8, "success_50": 1.0, "success_70": "most"}},
+     "evaluation.robustness.random.success_70: must be a fraction in [0, 1]"),
+    ({"random": {"runs": 2.5, "success_50": 1.0, "success_70": 1.0}},
+     "evaluation.robustness.random.runs: must be a whole number >= 1"),
+])
+def test_refuses_a_damaged_report_naming_the_field(setup, robot, changes, words):
+    refused(setup, with_report(setup[0], robot, **changes), words)
+
+
+@pytest.mark.parametrize("value", ["2", "-0.1", "seventy", "nan", "120%"])
+def test_min_success_must_be_a_fraction(setup, value):
+    tmp, cal, store = setup
+    res = cli("upload", str(GAITS / "rotation.yaml"), "--calibration", str(cal), "--store",
+              str(store), "--min-success", value)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--min-success: must be a fraction in [0, 1]" in lines[0]
+
+
+def test_a_report_written_by_robustness_write_is_the_one_upload_reads(setup):
+    """The real path: `robustness --write` stores the report (with the motion's hash, which
+    survives the YAML round trip), and upload judges the gait by its random set."""
+    tmp, cal, store = setup
+    path = tmp / "mine.yaml"
+    d = gait_data("trot-rotation")
+    d["name"] = "mine"
+    path.write_text(yaml.safe_dump(d))
+    res = cli("robustness", str(path), "--cycles", "1", "--random", "2", "--tiny", "0",
+              "--long", "0", "--workers", "1", "--write")
+    assert res.returncode == 0, res.stderr
+    rep = yaml.safe_load(path.read_text())["evaluation"]["robustness"]
+    assert rep["random"]["runs"] == 2 and len(rep["motion_sha256"]) == 64
+    s70 = rep["random"]["success_70"]
+    res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),
+              "--min-success", str(s70))
+    assert res.returncode == 0, res.stderr
+    assert f"random 2 robots: success {s70:.0%}" in res.stdout
+    if s70 < 1.0:
+        refused(setup, path, f"success {s70:.0%} of 2 random robots",
+                options=("--min-success", "1"))

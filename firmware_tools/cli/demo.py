@@ -26,7 +26,13 @@ from firmware_tools.model.robot import load_robot
 from firmware_tools.recording.rerun import RunRecorder
 from firmware_tools.runtime.loop import Runtime, RuntimeSettings
 from firmware_tools.runtime.plausibility import emulated_bounds
-from firmware_tools.runtime.store import resolve, upload
+from firmware_tools.runtime.store import (
+    DEFAULT_MIN_SUCCESS,
+    UploadRefused,
+    check_robustness,
+    resolve,
+    upload,
+)
 from firmware_tools.servos.canbus import CanTrace, ServoBus
 from firmware_tools.sim.reference import simulate
 
@@ -101,6 +107,12 @@ def run(args: argparse.Namespace) -> int:
             entry = upload(packaged_gait(name), robot, result.calibration, store)
             print(f"installed {entry.name!r} ({entry.event}, score {entry.score:+.4f}) "
                   f"sha256 {entry.sha256[:12]} in {store}")
+            # Installed as `upload --force` would: `upload` refuses a gait without a good
+            # robustness report, and the shipped gaits may carry none; the demo says so.
+            try:
+                check_robustness(load_gait(packaged_gait(name), robot), DEFAULT_MIN_SUCCESS)
+            except UploadRefused as exc:
+                print(f"warning: installed as `upload --force` would: {exc}")
 
         code = 0
         for name in ("sprint", "rotation"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from firmware_tools.calibration.file import default_calibration_path, load_calibration
@@ -10,7 +11,14 @@ from firmware_tools.cli import add_robot_option, command_parser
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.paths import gait_file
 from firmware_tools.model.robot import RobotDescription, load_robot
-from firmware_tools.runtime.store import default_store, read_index, upload
+from firmware_tools.runtime.store import (
+    DEFAULT_MIN_SUCCESS,
+    default_store,
+    read_index,
+    robustness_hint,
+    stored_robustness,
+    upload,
+)
 
 
 def add_store_options(p: argparse.ArgumentParser) -> None:
@@ -35,14 +43,36 @@ def store_path(args: argparse.Namespace, robot: RobotDescription) -> Path:
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = command_parser(sub, "upload",
         description="Check a gait (valid file, made for this robot, within joint limits, valid "
-        "in the simulator, every servo setpoint encodable through the calibration) and install "
+        "in the simulator, every servo setpoint encodable through the calibration, and a stored "
+        "robustness report good enough: `firmware-tools robustness GAIT --write`) and install "
         "it atomically under its name. A refused gait leaves the store as it was.")
     p.add_argument("gait", nargs="?", metavar="GAIT",
                    help="a gait file, or a shipped gait by name (sprint, rotation, ...)")
     add_robot_option(p)
     add_store_options(p)
     p.add_argument("--list", action="store_true", help="list the installed gaits")
+    p.add_argument("--min-success", type=_fraction, default=DEFAULT_MIN_SUCCESS,
+                   metavar="FRACTION",
+                   help="the least fraction of the robustness report's random robots that must "
+                   "walk (no fall or fault) at 70 %% of the model's speed or more (default "
+                   f"{DEFAULT_MIN_SUCCESS:g}; 0.8 or 80%%)")
+    p.add_argument("--force", action="store_true",
+                   help="install even without a robustness report or below --min-success "
+                   "(with a warning); every other check still applies")
     return p
+
+
+def _fraction(text: str) -> float:
+    """``0.7`` or ``70%``: a fraction in [0, 1]."""
+    t = text.strip()
+    try:
+        v = float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
+    except ValueError:
+        v = float("nan")
+    if not 0.0 <= v <= 1.0:  # also nan
+        raise argparse.ArgumentTypeError(f"must be a fraction in [0, 1] (0.7) or a percentage "
+                                         f"(70%), got {text!r}")
+    return v
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,7 +90,31 @@ def run(args: argparse.Namespace) -> int:
     if not args.gait:
         raise UserError("give GAIT.yaml to install, or --list")
     cal = load_current_calibration(args, robot)
-    entry = upload(gait_file(args.gait), robot, cal, store)
+    path = gait_file(args.gait)
+    entry = upload(path, robot, cal, store, None if args.force else args.min_success)
     print(f"installed {entry.name!r} ({entry.event}, score {entry.score:+.4f}) in {store} "
           f"sha256 {entry.sha256[:12]}")
+    text, warn = robustness_line(path, robot, args.min_success, args.force)
+    print(text, file=sys.stderr if warn else sys.stdout)
     return 0
+
+
+def robustness_line(path: Path, robot: RobotDescription, min_success: float,
+                    force: bool) -> tuple[str, bool]:
+    """The installed gait's stored robustness, so the user sees what was installed, and
+    whether it is a warning: with ``--force``, a gait that would have been refused."""
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.runtime.store import UploadRefused
+
+    gait = load_gait(path, robot)
+    try:
+        rob = stored_robustness(gait)
+    except UploadRefused as exc:  # only reachable with --force
+        return f"warning: installed with --force: {exc}", True
+    if rob is None:
+        return (f"warning: installed with --force: no robustness report; make one: "
+                f"{robustness_hint(path)}"), True
+    if force and rob.success < min_success:
+        return (f"warning: installed with --force: {rob.summary}; below the threshold "
+                f"{min_success:.0%}"), True
+    return rob.summary, False

@@ -20,6 +20,7 @@ from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.physics.check import PhysicsResult, _check_one
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set, tiny_set
+from firmware_tools.runtime.store import motion_sha256
 
 QUANTILES = (0.1, 0.2, 0.5, 0.9)
 
@@ -41,6 +42,7 @@ class RobustnessReport:
     event: str
     cycles: int
     seed: int
+    motion_sha256: str | None = None
     runs: dict[str, list[tuple[str, PhysicsResult]]] = field(default_factory=dict)
 
     def block(self, name: str) -> dict[str, Any]:
@@ -66,6 +68,8 @@ class RobustnessReport:
     def to_dict(self) -> dict[str, Any]:
         """What ``--json`` prints and what a gait file stores under evaluation.robustness."""
         out: dict[str, Any] = {"cycles": self.cycles, "seed": self.seed}
+        if self.motion_sha256 is not None:
+            out["motion_sha256"] = self.motion_sha256
         for name in self.runs:
             out[name] = self.block(name)
         if "long" in self.runs and self.runs["long"]:
@@ -119,7 +123,7 @@ def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, rando
                                                  for p in ps]
     if long_cycles:
         jobs.append(("long", NOMINAL, long_cycles))
-    report = RobustnessReport(gait.name, gait.event, cycles, seed)
+    report = RobustnessReport(gait.name, gait.event, cycles, seed, motion_sha256(gait))
     done = 0
     step = 8
     for i in range(0, len(jobs), step):

@@ -110,12 +110,129 @@ def check_gait_for_upload(gait: GaitTable, robot: RobotDescription,
     return ev.to_dict()
 
 
+def motion_sha256(gait: GaitTable) -> str:
+    """A hash of what the physics plays (rp, the lift-off rule, the waypoints' float64 bits):
+    stored with a report so that ``upload`` can tell a report made for other waypoints.
+    YAML writes floats by ``repr``, which reads back bit for bit, so a saved gait keeps it."""
+    h = hashlib.sha256()
+    h.update(bytes(bool(v) for v in gait.rp))
+    h.update(gait.sync.encode())
+    h.update(np.ascontiguousarray(gait.waypoints, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+#: The robustness an upload asks for by default: this fraction of the report's random robots
+#: walk (no fall or fault) at 70 % of the model's speed or more (``upload --min-success``).
+DEFAULT_MIN_SUCCESS = 0.70
+
+
+def robustness_hint(where: str | Path) -> str:
+    """The command that writes a gait's robustness report (a shipped gait is copied first:
+    ``--write`` does not write inside the installed package)."""
+    from firmware_tools.io.paths import is_packaged
+
+    if is_packaged(Path(where)):
+        return (f"copy {where} to ./{Path(where).name}, then `firmware-tools robustness "
+                f"./{Path(where).name} --write`")
+    return f"`firmware-tools robustness {where} --write`"
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """What a gait's stored robustness report says, as ``upload`` reads it."""
+
+    success: float  # random set, success at 70 % of the model's speed
+    runs: int
+    summary: str  # one line for the user
+
+
+def stored_robustness(gait: GaitTable) -> Robustness | None:
+    """The gait's ``evaluation.robustness`` (written by ``robustness --write`` or an
+    ``optimise --fitness robust`` recheck), checked; ``None`` when it has none.
+
+    Raises :class:`UploadRefused` when the report is damaged, has no random set, or was
+    made for other waypoints (its ``motion_sha256``): a figure that is not this gait's
+    must not let it through."""
+    where = str(gait.source) if gait.source else gait.name
+    rep = (gait.evaluation or {}).get("robustness")
+    if rep is None:
+        return None
+    again = robustness_hint(where)
+    field = "evaluation.robustness"
+    if not isinstance(rep, dict):
+        raise UploadRefused(f"{where}: {field}: must be a mapping (a robustness report); "
+                            f"make it again: {again}")
+    sha = rep.get("motion_sha256")
+    if sha is not None and sha != motion_sha256(gait):
+        raise UploadRefused(f"{where}: {field} was made for other waypoints (motion_sha256 "
+                            f"differs); make it again: {again}")
+    rnd = rep.get("random")
+    if not isinstance(rnd, dict) or not rnd.get("runs"):
+        raise UploadRefused(f"{where}: {field}.random: missing, so the success on random "
+                            f"robots is unknown; make a report with random robots: {again}")
+
+    def fraction(key: str) -> float:
+        v = rnd.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= v <= 1.0:
+            raise UploadRefused(f"{where}: {field}.random.{key}: must be a fraction in [0, 1], "
+                                f"got {describe_value(v)}; make it again: {again}")
+        return float(v)
+
+    runs = rnd["runs"]
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise UploadRefused(f"{where}: {field}.random.runs: must be a whole number >= 1, got "
+                            f"{describe_value(runs)}; make it again: {again}")
+    s70, s50 = fraction("success_70"), fraction("success_50")
+    parts = [f"random {runs} robots: success {s70:.0%} at 70 % of the model's speed "
+             f"({s50:.0%} at 50 %)"]
+    q = rnd.get("speed_quantiles")
+    if isinstance(q, dict) and all(isinstance(q.get(k), int | float) for k in ("p10", "p50",
+                                                                              "p90")):
+        parts.append(f"speed p10 {q['p10']:.3f} p50 {q['p50']:.3f} p90 {q['p90']:.3f} m/s")
+    fixed = rep.get("fixed")
+    if isinstance(fixed, dict) and isinstance(fixed.get("success_70"), int | float):
+        parts.append(f"fixed set {fixed['success_70']:.0%}")
+    lo = rep.get("long")
+    if isinstance(lo, dict) and "cycles" in lo:
+        ratio = lo.get("ratio")
+        parts.append(f"{lo['cycles']}-cycle run "
+                     + ("FELL" if lo.get("fell") else
+                        f"{ratio:.0%}" if isinstance(ratio, int | float) else "?"))
+    cycles = rep.get("cycles")
+    head = f"robustness ({cycles} cycles per run): " if isinstance(cycles, int) else \
+        "robustness: "
+    return Robustness(s70, runs, head + "; ".join(parts))
+
+
+def check_robustness(gait: GaitTable, min_success: float) -> Robustness:
+    """Refuse (:class:`UploadRefused`, one line naming the gait, its figure and the
+    threshold) a gait whose stored report shows less than ``min_success`` of its random
+    robots succeeding, or that has no report at all."""
+    where = str(gait.source) if gait.source else gait.name
+    rob = stored_robustness(gait)
+    if rob is None:
+        raise UploadRefused(
+            f"{where}: no robustness report (evaluation.robustness), so it is not shown to walk "
+            f"on robots other than the nominal one; make one: "
+            f"{robustness_hint(where)} (or upload --force)")
+    if rob.success < min_success:
+        raise UploadRefused(
+            f"{where}: success {rob.success:.0%} of {rob.runs} random robots at 70 % of the "
+            f"model's speed, below the threshold {min_success:.0%} (--min-success); improve "
+            "it (optimise --fitness robust) or upload --force")
+    return rob
+
+
 def upload(path: str | Path, robot: RobotDescription, calibration: Calibration,
-           store: Path) -> StoredGait:
+           store: Path, min_success: float | None = None) -> StoredGait:
     """Validate and install a gait file; the store is untouched when it is refused.
 
     The file is read once: the bytes checked are the bytes hashed and installed. The
-    index's read-modify-write runs under the store's lock (:func:`store_lock`)."""
+    index's read-modify-write runs under the store's lock (:func:`store_lock`).
+    ``min_success`` (``upload``'s default :data:`DEFAULT_MIN_SUCCESS`; ``None`` here, as
+    ``--force``) also asks for a stored robustness report at least that good
+    (:func:`check_robustness`), checked after the store's index is read, so a damaged
+    index is still the first thing said."""
     path = Path(path)
     content = read_file_bytes(path)
     gait = gait_from_dict(parse_yaml(content, path), path, robot)
@@ -125,6 +242,8 @@ def upload(path: str | Path, robot: RobotDescription, calibration: Calibration,
                        dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat())
     with store_lock(store):
         index = read_index(store)
+        if min_success is not None:
+            check_robustness(gait, min_success)
         for other in index:
             if other != gait.name and other.lower() == gait.name.lower():
                 raise UploadRefused(f"{path}: name {gait.name!r} differs from the installed "
