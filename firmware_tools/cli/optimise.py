@@ -74,9 +74,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="threads for the evaluator, or processes for "
                    "the physics (default: all cores)")
     p.add_argument("--cluster", metavar="ADDRESS",
-                   help="--fitness physics: run the physics checks on a Dask cluster, given its "
-                   "scheduler's address (tcp://HOST:8786), or `local` for one started here on "
-                   "127.0.0.1 (needs `pip install firmware-tools[cluster]`; docs/CLUSTER.md)")
+                   help="--fitness physics|robust: run the physics checks on a Dask cluster, "
+                   "given its scheduler's address (tcp://HOST:8786), or `local` for one "
+                   "started here on 127.0.0.1 (needs `pip install firmware-tools[cluster]`; "
+                   "docs/CLUSTER.md)")
     p.add_argument("--name", help="name of the written gait (default: the --out file's stem)")
     p.add_argument("--history", metavar="FILE.csv", help="default: OUT with .history.csv")
     p.add_argument("--plot", metavar="FILE.png", help="default: OUT with .history.png")
@@ -162,8 +163,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--robots must be at least 1 and --quantile in [0, 1], got "
                         f"{args.robots} and {args.quantile}")
     if args.cluster and not physical:
-        raise UserError("--cluster runs physics checks: use it with --fitness physics (the "
-                        "model's fitnesses run compiled on this machine's cores)")
+        raise UserError("--cluster runs physics checks: use it with --fitness physics or "
+                        "robust (the model's fitnesses run compiled on this machine's cores)")
     from firmware_tools.optimise.driver import RobustOptions
     from firmware_tools.optimise.executors import Serial, make_executor
 

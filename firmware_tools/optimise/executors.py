@@ -98,7 +98,11 @@ class DaskExecutor(Executor):
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                          host="127.0.0.1", dashboard_address=None,
                                          silence_logs=40)
-            self.client = Client(self._cluster)
+            try:
+                self.client = Client(self._cluster)
+            except BaseException:  # no cluster left running behind a failed start
+                self._cluster.close()
+                raise
         else:
             try:
                 self.client = Client(address, timeout="10s")
