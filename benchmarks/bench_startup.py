@@ -4,12 +4,20 @@ Each figure is the median of several runs, beside a baseline measured in the sam
 `python -c pass` (the interpreter's own start-up). The kernels are warmed first (the
 first optimisation after an install compiles them: `make setup` does it once).
 
-Usage: python benchmarks/bench_startup.py [--repeats 5]
+`--busy` keeps the other core busy (one `yes > /dev/null` beside the runs, started here
+and killed by its PID at the end), as on CI and users' laptops. `--against DIR` also
+times another checkout of the project (e.g. `git archive COMMIT | tar -x -C DIR`) with
+the same interpreter and libraries, its runs interleaved with this one's, so that both see
+the same machine (other people's jobs come and go): the ratio is the change's.
+
+Usage: python benchmarks/bench_startup.py [--repeats 5] [--busy] [--against DIR]
+                                          [--only optimise-ga]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -17,46 +25,79 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import commit, machine
+from _common import REPO_ROOT, commit, machine
 
 
-def wall(cmd: list[str], repeats: int, cwd: str) -> list[float]:
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, cwd=cwd, stdout=subprocess.DEVNULL)
-        out.append(time.perf_counter() - t0)
-    return out
+def once(cmd: list[str], cwd: str) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, cwd=cwd, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def rows(tmp: str) -> list[tuple[str, str, list[str], str]]:
+    ft = [sys.executable, "-m", "firmware_tools"]
+    return [
+        ("pass", "python -c pass (baseline)", [sys.executable, "-c", "pass"], "—"),
+        ("help", "firmware-tools --help", [*ft, "--help"], "< 0.3 s"),
+        ("run-help", "firmware-tools run --help", [*ft, "run", "--help"], ""),
+        ("optimise-ga", "optimise GA 90 x 200 (warm)",
+         [*ft, "optimise", "--event", "sprint", "--optimiser", "ga", "--population", "90",
+          "--generations", "200", "--out", str(Path(tmp) / "g.yaml"), "--quiet"], "< 1.5 s"),
+        ("optimise-cmaes", "optimise CMA-ES 18,000 evaluations (warm)",
+         [*ft, "optimise", "--event", "sprint", "--optimiser", "cmaes", "--budget", "18000",
+          "--out", str(Path(tmp) / "c.yaml"), "--quiet"], ""),
+    ]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--busy", action="store_true", help="one `yes > /dev/null` beside the runs")
+    ap.add_argument("--against", metavar="DIR", help="another checkout, timed interleaved")
+    ap.add_argument("--only", action="append", help="row keys: pass help run-help optimise-ga "
+                    "optimise-cmaes (the baseline `pass` is always measured)")
     args = ap.parse_args()
-    print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}")
-    ft = [sys.executable, "-m", "firmware_tools"]
+    print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d %H:%M')}"
+          + ("; the other core busy (yes > /dev/null)" if args.busy else ""))
+    trees = {"this": str(REPO_ROOT)}
+    if args.against:
+        trees["against"] = str(Path(args.against).resolve())
+    busy = None
     with tempfile.TemporaryDirectory() as tmp:
-        warm = subprocess.run([sys.executable, "-m", "firmware_tools.sim.batch"], check=True,
-                              capture_output=True, text=True, cwd=tmp)
-        print(warm.stdout.strip())
-        rows = [
-            ("python -c pass (baseline)", [sys.executable, "-c", "pass"], "—"),
-            ("firmware-tools --help", [*ft, "--help"], "< 0.3 s"),
-            ("firmware-tools run --help", [*ft, "run", "--help"], ""),
-            ("optimise GA 90 x 200 (warm)",
-             [*ft, "optimise", "--event", "sprint", "--optimiser", "ga", "--population", "90",
-              "--generations", "200", "--out", str(Path(tmp) / "g.yaml"), "--quiet"], "< 1.5 s"),
-            ("optimise CMA-ES 18,000 evaluations (warm)",
-             [*ft, "optimise", "--event", "sprint", "--optimiser", "cmaes", "--budget", "18000",
-              "--out", str(Path(tmp) / "c.yaml"), "--quiet"], ""),
-        ]
-        base = None
-        print(f"{'what':44s} {'median':>8s} {'min':>8s} {'x baseline':>10s}  target")
-        for label, cmd, target in rows:
-            t = wall(cmd, args.repeats, tmp)
-            med = statistics.median(t)
-            base = base or med
-            print(f"{label:44s} {med:7.3f}s {min(t):7.3f}s {med / base:10.1f}  {target}")
+        for name, tree in trees.items():  # each checkout's kernels cached before timing
+            warm = subprocess.run([sys.executable, "-m", "firmware_tools.sim.batch"],
+                                  check=True, capture_output=True, text=True, cwd=tree)
+            print(f"{name} ({tree}): {warm.stdout.strip()}")
+        todo = [r for r in rows(tmp) if r[0] == "pass" or not args.only or r[0] in args.only]
+        try:
+            if args.busy:
+                busy = subprocess.Popen(["yes"], stdout=subprocess.DEVNULL)
+                time.sleep(0.5)
+            times: dict[tuple[str, str], list[float]] = {}
+            for key, _, cmd, _ in todo:
+                for _ in range(args.repeats):  # interleaved: this, against, this, ...
+                    for name, tree in trees.items():
+                        times.setdefault((key, name), []).append(once(cmd, tree))
+        finally:
+            if busy is not None:
+                busy.kill()  # by its PID: only the process started here
+                busy.wait()
+    base = statistics.median(times[("pass", "this")])
+    head = f"{'what':44s} {'median':>8s} {'min':>8s} {'max':>8s} {'x baseline':>10s}"
+    print(head + ("  against: median  min  max  this/against" if args.against else "")
+          + "  target")
+    for key, label, _, target in todo:
+        t = times[(key, "this")]
+        med = statistics.median(t)
+        line = f"{label:44s} {med:7.3f}s {min(t):7.3f}s {max(t):7.3f}s {med / base:10.1f}"
+        if args.against:
+            a = times[(key, "against")]
+            am = statistics.median(a)
+            line += f"  {am:7.3f}s {min(a):6.3f}s {max(a):6.3f}s {med / am:6.2f}"
+        print(f"{line}  {target}")
+    if os.environ.get("BENCH_RAW"):
+        for (key, name), t in times.items():
+            print(key, name, " ".join(f"{v:.3f}" for v in t))
 
 
 if __name__ == "__main__":

@@ -177,3 +177,60 @@ def test_cmaes_covariance_is_chosen_by_dimension(robot):
     assert make_optimiser("cmaes", half, None, 0.002, 0, 60, 5).covariance == "full"
     forced = make_optimiser("cmaes", half, None, 0.002, 0, 60, 5, covariance="diagonal")
     assert forced.covariance == "diagonal" and forced.es.opts["CMA_diagonal"] is True
+
+
+@pytest.mark.parametrize("optimiser", ["ga", "cmaes"])
+def test_an_optimise_imports_no_matplotlib(tmp_path, optimiser):
+    """Neither Figure 7 nor cma costs a warm optimise matplotlib's import (about half a
+    second of a 1.5 s run): the PNG is drawn with Pillow, cma imported without pyplot."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "g.yaml"
+    code = ("import sys; from firmware_tools.cli import main; "
+            f"rc = main(['optimise', '--event', 'sprint', '--out', {str(out)!r}, "
+            f"'--optimiser', {optimiser!r}, '--generations', '3', '--population', '6', "
+            "'--quiet']); "
+            "print(rc, 'matplotlib' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=REPO_ROOT, timeout=120)
+    assert res.stdout.split() == ["0", "False"], res.stderr
+    from PIL import Image
+
+    with Image.open(out.with_suffix(".history.png")) as im:
+        assert im.size == (770, 462) and im.mode == "RGB"
+        px = np.asarray(im)
+    dark = (px.max(axis=2) < 60).mean()  # the axes, text and the black best-so-far line
+    assert 0.002 < dark < 0.2
+
+
+def test_figure7_survives_invalid_scores_and_one_generation(tmp_path):
+    from firmware_tools.optimise.driver import GenerationRecord
+    from firmware_tools.optimise.history import write_figure7
+
+    inf, nan = float("inf"), float("nan")
+    histories = {
+        "one": [GenerationRecord(1, 10, 0.1, (0.2, 0.1, -inf), 0.15, 0.3, 0.2, 0.0)],
+        "none-valid": [GenerationRecord(g, 10 * g, 0.1, (-inf,) * 5, nan, 0.0, -inf, 0.0)
+                       for g in (1, 2)],
+        "flat": [GenerationRecord(g, 10 * g, 0.1, (0.3,) * 5, 0.3, 1.0, 0.3, 0.0)
+                 for g in range(1, 6)],
+    }
+    for name, hist in histories.items():
+        path = write_figure7(tmp_path / f"{name}.png", hist, name)
+        assert path.read_bytes()[:4] == b"\x89PNG"
+        # same history, same bytes (the files of a seeded run are reproducible)
+        again = write_figure7(tmp_path / f"{name}-2.png", hist, name)
+        assert again.read_bytes() == path.read_bytes()
+
+
+def test_cma_imported_without_matplotlib_leaves_matplotlib_importable():
+    import subprocess
+    import sys
+
+    code = ("import sys; import firmware_tools.optimise.cmaes as c; "
+            "assert 'matplotlib' not in sys.modules; "
+            "from matplotlib.figure import Figure; print(c.cma.__version__, Figure.__name__)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=REPO_ROOT, timeout=120)
+    assert res.returncode == 0 and res.stdout.split()[1] == "Figure", res.stderr

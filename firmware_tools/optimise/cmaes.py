@@ -8,11 +8,40 @@ Invalid gaits (score ``-inf``) are ranked last.
 from __future__ import annotations
 
 import math
+import sys
+import warnings
+from types import ModuleType
 
-import cma
 import numpy as np
 
 from firmware_tools.optimise.base import Optimiser, SearchSpace
+
+
+def _import_cma() -> ModuleType:
+    """``import cma`` without matplotlib.
+
+    cma's package ``__init__`` imports its interactive shortcuts (``cma.s``), which import
+    ``matplotlib.pyplot``: half a second of every CMA-ES run, for plots this tool never asks
+    cma for. matplotlib is hidden for the length of that import only (cma.s then goes
+    without its plot shortcuts, as it does where matplotlib is not installed); a
+    matplotlib already imported by the process is left alone."""
+    if "cma" in sys.modules:
+        return sys.modules["cma"]
+    hidden = [m for m in ("matplotlib", "matplotlib.pyplot") if m not in sys.modules]
+    try:
+        for m in hidden:
+            sys.modules[m] = None  # type: ignore[assignment]  # import raises ImportError
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # cma.s: "Could not import matplotlib.pyplot"
+            import cma
+    finally:
+        for m in hidden:
+            if sys.modules.get(m, 0) is None:
+                del sys.modules[m]
+    return cma
+
+
+cma = _import_cma()
 
 _INVALID_COST = 1e9  # cma minimises; -inf scores become a large finite cost
 COVARIANCES = ("full", "diagonal")
