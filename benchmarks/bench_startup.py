@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -28,10 +29,15 @@ from pathlib import Path
 from _common import REPO_ROOT, commit, machine
 
 
-def once(cmd: list[str], cwd: str) -> float:
+def once(cmd: list[str], cwd: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of one run; CPU (user + system of the child) depends less on
+    what else the machine runs than wall time does."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=cwd, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def rows(tmp: str) -> list[tuple[str, str, list[str], str]]:
@@ -74,30 +80,37 @@ def main() -> None:
                 busy = subprocess.Popen(["yes"], stdout=subprocess.DEVNULL)
                 time.sleep(0.5)
             times: dict[tuple[str, str], list[float]] = {}
+            cpu: dict[tuple[str, str], list[float]] = {}
             for key, _, cmd, _ in todo:
                 for _ in range(args.repeats):  # interleaved: this, against, this, ...
                     for name, tree in trees.items():
-                        times.setdefault((key, name), []).append(once(cmd, tree))
+                        w, c = once(cmd, tree)
+                        times.setdefault((key, name), []).append(w)
+                        cpu.setdefault((key, name), []).append(c)
         finally:
             if busy is not None:
                 busy.kill()  # by its PID: only the process started here
                 busy.wait()
     base = statistics.median(times[("pass", "this")])
-    head = f"{'what':44s} {'median':>8s} {'min':>8s} {'max':>8s} {'x baseline':>10s}"
-    print(head + ("  against: median  min  max  this/against" if args.against else "")
-          + "  target")
+    head = (f"{'what':44s} {'median':>8s} {'min':>8s} {'max':>8s} {'x baseline':>10s} "
+            f"{'CPU':>7s}")
+    print(head + ("  against: median  min  max    CPU  this/against (wall, CPU)"
+                  if args.against else "") + "  target")
     for key, label, _, target in todo:
-        t = times[(key, "this")]
+        t, c = times[(key, "this")], statistics.median(cpu[(key, "this")])
         med = statistics.median(t)
-        line = f"{label:44s} {med:7.3f}s {min(t):7.3f}s {max(t):7.3f}s {med / base:10.1f}"
+        line = (f"{label:44s} {med:7.3f}s {min(t):7.3f}s {max(t):7.3f}s {med / base:10.1f} "
+                f"{c:6.3f}s")
         if args.against:
-            a = times[(key, "against")]
+            a, ac = times[(key, "against")], statistics.median(cpu[(key, "against")])
             am = statistics.median(a)
-            line += f"  {am:7.3f}s {min(a):6.3f}s {max(a):6.3f}s {med / am:6.2f}"
+            line += (f"  {am:7.3f}s {min(a):6.3f}s {max(a):6.3f}s {ac:6.3f}s "
+                     f"{med / am:5.2f} {c / ac:5.2f}")
         print(f"{line}  {target}")
     if os.environ.get("BENCH_RAW"):
         for (key, name), t in times.items():
-            print(key, name, " ".join(f"{v:.3f}" for v in t))
+            print(key, name, "wall", " ".join(f"{v:.3f}" for v in t), "cpu",
+                  " ".join(f"{v:.3f}" for v in cpu[(key, name)]))
 
 
 if __name__ == "__main__":
