@@ -112,7 +112,9 @@ def run(args: argparse.Namespace) -> int:
             try:
                 check_robustness(load_gait(packaged_gait(name), robot), DEFAULT_MIN_SUCCESS)
             except UploadRefused as exc:
-                print(f"warning: installed as `upload --force` would: {exc}")
+                why = str(exc).split(": ", 1)[-1].split("; ", 1)[0]
+                print(f"warning: {name!r} installed as `upload --force` would ({why}); "
+                      "`firmware-tools upload` refuses it")
 
         code = 0
         for name in ("sprint", "rotation"):
