@@ -248,3 +248,19 @@ def test_a_report_written_by_robustness_write_is_the_one_upload_reads(setup):
     if s70 < 1.0:
         refused(setup, path, f"success {s70:.0%} of 2 random robots",
                 options=("--min-success", "1"))
+
+
+def test_the_motion_hash_survives_a_save_and_load(tmp_path, robot, trot_sprint):
+    """An optimiser's waypoints are arbitrary float64s: the hash stored with the winner's
+    report must be the one upload computes from the saved file."""
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.runtime.store import motion_sha256
+
+    rng = np.random.default_rng(11)
+    w = trot_sprint.waypoints + rng.normal(0.0, 1e-3, trot_sprint.waypoints.shape)
+    gait = trot_sprint.with_waypoints(np.clip(w, robot.q_min_array, robot.q_max_array),
+                                      sync="pair")
+    back = load_gait(gait.save(tmp_path / "g.yaml"), robot)
+    assert motion_sha256(back) == motion_sha256(gait)
+    assert motion_sha256(back.with_waypoints(back.waypoints, sync="report")) != \
+        motion_sha256(gait)  # the lift-off rule is part of the motion
