@@ -24,6 +24,7 @@ from firmware_tools.model import kinematics
 from firmware_tools.model.engine import GaitEngine
 from firmware_tools.model.events import event_spec
 from firmware_tools.model.gait import GaitTable
+from firmware_tools.model.jit import jitable
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.physics.bus import PhysicsBus
 from firmware_tools.physics.model import PhysicsModel
@@ -72,12 +73,140 @@ class PhysicsResult:
                 + (f" [{self.reason}]" if self.reason else ""))
 
 
-def _rpy(quat: np.ndarray) -> tuple[float, float, float]:
-    w, x, y, z = quat
+# ------------------------------------------------ what both evaluators measure
+# The observer's measurements, once: a float state vector ``m`` (indices below) and the
+# feet's stance starts ``stance`` (4, 2), updated by :func:`observe` once per gait tick.
+# The runtime-driven check calls it as Python from its recorder; the fast evaluator
+# (physics/fast.py) compiles the same function into its tick kernel (``jitable``).
+(M_STARTED, M_X0, M_Y0, M_T0, M_X1, M_Y1, M_YAW1, M_T1, M_FROZEN, M_PREV_YAW, M_YAW,
+ M_ROLL, M_PITCH, M_SLIP, M_FELL, M_FALL_Z, M_FALL_ROLL, M_FALL_PITCH) = range(18)
+M_SIZE = 20  # (two spare slots for the evaluators' own use)
+
+
+def new_measurements() -> tuple[np.ndarray, np.ndarray]:
+    """A fresh measurement state: ``m`` (M_SIZE,) and the stance starts (4, 2), NaN."""
+    return np.zeros(M_SIZE), np.full((4, 2), np.nan)
+
+
+@jitable
+def rpy(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad) of the unit quaternion (w, x, y, z)."""
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    s = 2 * (w * y - z * x)
+    if s > 1.0:
+        s = 1.0
+    elif s < -1.0:
+        s = -1.0
+    pitch = math.asin(s)
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
+
+
+@jitable
+def observe(m: np.ndarray, stance: np.ndarray, xpos: np.ndarray, xquat: np.ndarray,
+            site_xpos: np.ndarray, torso: int, feet: np.ndarray, grounded: np.ndarray,
+            t: float, done: bool, z0: float, fall_height: float, fall_tilt: float) -> bool:
+    """One gait tick's measurements of the body and feet, in place on ``m`` / ``stance``.
+
+    ``xpos`` / ``xquat`` / ``site_xpos``: MuJoCo's arrays now; ``feet``: the foot sites;
+    ``grounded`` (4,): the engine's support after this tick's touch-downs; ``done``: the
+    cycles asked for are complete (distance, yaw and time freeze after this tick). True
+    when this tick is the first one with the body fallen (then ``m`` holds its pose)."""
+    px, py, pz = xpos[torso, 0], xpos[torso, 1], xpos[torso, 2]
+    roll, pitch, yaw = rpy(xquat[torso, 0], xquat[torso, 1], xquat[torso, 2], xquat[torso, 3])
+    if m[M_STARTED] == 0.0:
+        m[M_STARTED] = 1.0
+        m[M_X0] = px
+        m[M_Y0] = py
+        m[M_T0] = t
+        m[M_PREV_YAW] = yaw
+    dy = (yaw - m[M_PREV_YAW] + math.pi) % (2 * math.pi) - math.pi
+    m[M_YAW] += dy
+    m[M_PREV_YAW] = yaw
+    if m[M_FROZEN] == 0.0:  # up to the tick that completes the last cycle asked for
+        m[M_X1] = px
+        m[M_Y1] = py
+        m[M_YAW1] = m[M_YAW]
+        m[M_T1] = t
+        if done:
+            m[M_FROZEN] = 1.0
+    if abs(roll) > m[M_ROLL]:
+        m[M_ROLL] = abs(roll)
+    if abs(pitch) > m[M_PITCH]:
+        m[M_PITCH] = abs(pitch)
+    for leg in range(4):
+        fx, fy = site_xpos[feet[leg], 0], site_xpos[feet[leg], 1]
+        if grounded[leg]:
+            if math.isnan(stance[leg, 0]):
+                stance[leg, 0] = fx
+                stance[leg, 1] = fy
+            dx, dyf = fx - stance[leg, 0], fy - stance[leg, 1]
+            slip = math.sqrt(dx * dx + dyf * dyf)
+            if slip > m[M_SLIP]:
+                m[M_SLIP] = slip
+        else:
+            stance[leg, 0] = np.nan
+            stance[leg, 1] = np.nan
+    if m[M_FELL] == 0.0 and (pz < fall_height * z0 or abs(roll) > fall_tilt
+                             or abs(pitch) > fall_tilt):
+        m[M_FELL] = 1.0
+        m[M_FALL_Z] = pz
+        m[M_FALL_ROLL] = roll
+        m[M_FALL_PITCH] = pitch
+        return True
+    return False
+
+
+def fall_reason(m: np.ndarray) -> str | None:
+    """Why the run counts as a fall (the body's height and tilt when it fell), or None."""
+    if not m[M_FELL]:
+        return None
+    return (f"body at {m[M_FALL_Z] * 1000:.0f} mm, roll {math.degrees(m[M_FALL_ROLL]):.0f}°, "
+            f"pitch {math.degrees(m[M_FALL_PITCH]):.0f}°")
+
+
+@dataclass(frozen=True)
+class ModelFigures:
+    """What the kinematic model says of a gait: what a physics result is compared with."""
+
+    valid: bool
+    cycle_time: float  # s
+    speed: float  # m/s or rad/s
+
+
+def model_figures(gait: GaitTable, robot: RobotDescription) -> ModelFigures:
+    """The reference simulator's cycle time and speed of ``gait``."""
+    model = simulate(gait, robot)
+    return ModelFigures(model.valid, model.cycle_time, model.speed)
+
+
+def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: int,
+                   exit_code: int, stop: str, model: ModelFigures) -> PhysicsResult:
+    """The result of a run from its measurements ``m`` and how it ended (both evaluators)."""
+    if m[M_STARTED]:
+        x0, y0, t0 = float(m[M_X0]), float(m[M_Y0]), float(m[M_T0])
+        x1, y1, yaw, t1 = float(m[M_X1]), float(m[M_Y1]), float(m[M_YAW1]), float(m[M_T1])
+    else:
+        x0 = y0 = t0 = x1 = y1 = yaw = t1 = 0.0
+    t = max(t1 - t0, 1e-9)
+    n = min(summary_cycles, cycles)
+    speed = (yaw if event_spec(gait.event).rotation else x1 - x0) / t
+    model_speed = model.speed if model.valid else math.nan
+    reason = fall_reason(m)
+    if reason is None and exit_code != 0:
+        reason = stop
+    return PhysicsResult(
+        gait.name, gait.event, n, t, t / n if n else math.nan,
+        model.cycle_time if model.valid else math.nan, x1 - x0, y1 - y0, yaw, speed,
+        model_speed, speed / model_speed if model_speed else math.nan, float(m[M_ROLL]),
+        float(m[M_PITCH]), float(m[M_SLIP]), bool(m[M_FELL]), reason)
+
+
+def physics_settings(rate: float, cycles: int) -> RuntimeSettings:
+    """The runtime's settings for a physics run (no missed replies or overruns: simulated
+    time), shared by both evaluators."""
+    return RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
+                           missed_ticks=10**6, overrun_streak=10**9)
 
 
 class _Observer:
@@ -88,45 +217,22 @@ class _Observer:
         self.pm, self.d, self.z0, self.inner = pm, data, z0, inner
         self.cycles = cycles
         self.runtime: Runtime | None = None
-        self.start: tuple[float, float, float, float] | None = None  # x, y, yaw, t
-        self.last = (0.0, 0.0, 0.0, 0.0)  # at the end of the last whole cycle asked for
-        self._frozen = False
-        self.yaw_unwrapped = 0.0
-        self.max_roll = self.max_pitch = self.max_slip = 0.0
-        self.stance_start = np.full((4, 2), np.nan)
-        self.fell = False
-        self.reason: str | None = None
+        self.m, self.stance = new_measurements()
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.m[M_FELL])
+
+    @property
+    def reason(self) -> str | None:
+        return fall_reason(self.m)
 
     def tick(self, tick: int, t: float, setpoint: np.ndarray, feedback: np.ndarray,
              grounded: np.ndarray, targets: np.ndarray) -> None:
-        d = self.d
-        pos = d.xpos[self.pm.torso]
-        roll, pitch, yaw = _rpy(d.xquat[self.pm.torso])
-        if self.start is None:
-            self.start = (float(pos[0]), float(pos[1]), 0.0, t)
-            self._prev_yaw = yaw
-        dy = (yaw - self._prev_yaw + math.pi) % (2 * math.pi) - math.pi
-        self.yaw_unwrapped += dy
-        self._prev_yaw = yaw
-        if not self._frozen:  # up to the tick that completes the last cycle asked for
-            self.last = (float(pos[0]), float(pos[1]), self.yaw_unwrapped, t)
-            self._frozen = self.runtime is not None and self.runtime.summary.cycles >= self.cycles
-        self.max_roll = max(self.max_roll, abs(roll))
-        self.max_pitch = max(self.max_pitch, abs(pitch))
-        feet = d.site_xpos[self.pm.foot_sites][:, :2]
-        for leg in range(4):
-            if grounded[leg]:
-                if np.isnan(self.stance_start[leg, 0]):
-                    self.stance_start[leg] = feet[leg]
-                slip = float(np.hypot(*(feet[leg] - self.stance_start[leg])))
-                self.max_slip = max(self.max_slip, slip)
-            else:
-                self.stance_start[leg] = np.nan
-        if not self.fell and (pos[2] < FALL_HEIGHT * self.z0 or abs(roll) > FALL_TILT
-                              or abs(pitch) > FALL_TILT):
-            self.fell = True
-            self.reason = (f"body at {pos[2] * 1000:.0f} mm, roll {math.degrees(roll):.0f}°, "
-                           f"pitch {math.degrees(pitch):.0f}°")
+        d, pm = self.d, self.pm
+        done = self.runtime is not None and self.runtime.summary.cycles >= self.cycles
+        if observe(self.m, self.stance, d.xpos, d.xquat, d.site_xpos, pm.torso,
+                   pm.foot_sites, grounded, t, done, self.z0, FALL_HEIGHT, FALL_TILT):
             if self.runtime is not None:
                 self.runtime.request_stop("fell")
                 self.runtime.abort("fell")
@@ -142,10 +248,15 @@ class _Observer:
             self.inner.close()
 
 
-def start_state(pm: PhysicsModel, gait: GaitTable) -> tuple[object, float]:
-    """MjData at the gait's start pose, four feet just touching the floor."""
+def start_state(pm: PhysicsModel, gait: GaitTable, data: object = None) -> tuple[object, float]:
+    """MjData at the gait's start pose, four feet just touching the floor (``data``: reset
+    that one, as a fresh one would be, instead of making one)."""
     robot = pm.robot
-    d = pm.data()
+    if data is None:
+        d = pm.data()
+    else:
+        d = data
+        pm.mujoco.mj_resetData(pm.model, d)
     start = gait.waypoints[np.arange(4), GaitEngine(gait.rp, gait.sync).start_indices()]
     feet = kinematics.feet(start, robot)
     z0 = -float(feet[:, 2].min()) + robot.r_e + 0.0005
@@ -174,29 +285,16 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     d, z0 = start_state(pm, gait)
     bus = PhysicsBus(pm, d, rate, **pert.bus_options())
     obs = _Observer(pm, d, z0, cycles, recorder)
-    settings = RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
-                               missed_ticks=10**6, overrun_streak=10**9)
+    settings = physics_settings(rate, cycles)
     # A calibration error: the runtime believes the identity mounting, the joints sit off.
     cal = Calibration(pert.calibration_error(), np.ones((4, 3), dtype=int), robot.reference())
     rt = Runtime(gait, robot, cal, bus, settings, obs,
                  clock=lambda: float(d.time), realtime=False)
     obs.runtime = rt
     summary = rt.run()
-    model = simulate(gait, robot)
-    x0, y0, _, t0 = obs.start or (0.0, 0.0, 0.0, 0.0)
-    x1, y1, yaw, t1 = obs.last
-    t = max(t1 - t0, 1e-9)
-    n = min(summary.cycles, cycles)
-    speed = (yaw if event_spec(gait.event).rotation else x1 - x0) / t
-    model_speed = model.speed if model.valid else math.nan
-    reason = obs.reason
-    if reason is None and summary.exit_code != 0:
-        reason = summary.stop
-    return PhysicsResult(
-        gait.name, gait.event, n, t, t / n if n else math.nan,
-        model.cycle_time if model.valid else math.nan, x1 - x0, y1 - y0, yaw, speed,
-        model_speed, speed / model_speed if model_speed else math.nan, obs.max_roll,
-        obs.max_pitch, obs.max_slip, obs.fell, reason), summary
+    result = physics_result(gait, cycles, obs.m, summary.cycles, summary.exit_code,
+                            summary.stop, model_figures(gait, robot))
+    return result, summary
 
 
 def physics_score(result: PhysicsResult) -> float:
