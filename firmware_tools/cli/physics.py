@@ -25,6 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=200.0, help="control rate, Hz (200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--log", metavar="FILE.rrd", help="record it for the rerun viewer")
+    p.add_argument("--evaluator", choices=("runtime", "fast"), default="runtime",
+                   help="runtime: the Python runtime on the simulated servos (the reference, "
+                   "default); fast: the same rules compiled, the same figures (docs/PHYSICS.md)")
     return p
 
 
@@ -37,6 +40,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"the physics check needs the mujoco package: {exc}") from None
     if args.cycles < 1:
         raise UserError(f"--cycles must be at least 1, got {args.cycles}")
+    if args.evaluator == "fast" and args.log:
+        raise UserError("--log records the runtime's ticks: use it with --evaluator runtime "
+                        "(the fast evaluator keeps no per-tick record)")
     # The rate before anything is read or written (the recorder sizes its batches by it):
     # MuJoCo has no bus, so the only limit is a whole number of timesteps per period.
     steps_per_period(args.rate, TIMESTEP)
@@ -48,7 +54,12 @@ def run(args: argparse.Namespace) -> int:
         from firmware_tools.recording.rerun import RunRecorder
 
         recorder = RunRecorder(args.log, robot, gait, args.rate)
-    res = physics_check(gait, robot, cycles=args.cycles, rate=args.rate, recorder=recorder)
+    if args.evaluator == "fast":
+        from firmware_tools.physics.fast import fast_check
+
+        res = fast_check(gait, robot, cycles=args.cycles, rate=args.rate)
+    else:
+        res = physics_check(gait, robot, cycles=args.cycles, rate=args.rate, recorder=recorder)
     if args.json:
         print(json.dumps(res.to_dict()))
     else:

@@ -33,6 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--cluster", metavar="ADDRESS",
                    help="run on a Dask cluster (tcp://HOST:8786, or `local`; docs/CLUSTER.md)")
+    p.add_argument("--evaluator", choices=("fast", "runtime"), default="fast",
+                   help="fast: the runtime's rules compiled (default); runtime: the Python "
+                   "runtime on the simulated servos, the reference (the same figures, slower)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--write", action="store_true",
                    help="store the report in the gait file's evaluation (robustness)")
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             report = robustness(gait, robot, cycles=args.cycles, random=args.random,
                                 seed=args.seed, tiny=args.tiny, long_cycles=args.long,
-                                executor=ex, progress=progress)
+                                executor=ex, progress=progress, evaluator=args.evaluator)
         finally:
             if bar is not None:
                 bar.close()

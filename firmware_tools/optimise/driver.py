@@ -64,7 +64,8 @@ class RobustOptions:
 def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: str,
            workers: int | None = None, template: GaitTable | None = None,
            physics_cycles: int = 3, sync: str = LEGACY_SYNC,
-           executor: Executor | None = None, robust: RobustOptions | None = None) -> Scorer:
+           executor: Executor | None = None, robust: RobustOptions | None = None,
+           evaluator: str = "fast") -> Scorer:
     """Candidates (n, 4, K, 3) -> scores: the batched evaluator (``grounded``, ``report``)
     or the physics-checked grounded fitness (``physics``).
 
@@ -78,10 +79,13 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
     ``robust`` is the ``robust.quantile`` of the physics speed over ``robust.robots``
     random plausible robots (physics/perturb.py; the same robots for every candidate:
     common random numbers), a fall, stall, livelock or fault counting as zero speed,
-    less the grounded penalty ten times over; ``-inf`` when invalid in the model."""
+    less the grounded penalty ten times over; ``-inf`` when invalid in the model.
+
+    ``evaluator``: the physics evaluator of both (physics/check.py ``EVALUATORS``: ``fast``,
+    or ``runtime``, the reference; the same figures)."""
     if fitness == "robust":
         return _robust_scorer(rp, robot, event, workers, template, physics_cycles, sync,
-                              executor, robust or RobustOptions())
+                              executor, robust or RobustOptions(), evaluator)
     if fitness != "physics":
         return lambda cands: evaluate_population(cands, rp, robot, event, fitness, workers,
                                                  sync).score
@@ -98,7 +102,8 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
         todo = np.flatnonzero(np.isfinite(model))  # invalid in the model: no physics needed
         out = np.full(len(cands), -np.inf)
         res = physics_population([tmpl.with_waypoints(cands[i]) for i in todo], robot,
-                                 cycles=physics_cycles, workers=n_workers, executor=executor)
+                                 cycles=physics_cycles, workers=n_workers, executor=executor,
+                                 evaluator=evaluator)
         for i, r in zip(todo, res, strict=True):
             speed = float(ev.speed[i])
             unconfirmed = max(0.0, speed - physics_score(r) / PHYSICS_RATIO)
@@ -110,24 +115,26 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
 
 def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
                    workers: int | None, template: GaitTable | None, physics_cycles: int,
-                   sync: str, executor: Executor | None, opts: RobustOptions) -> Scorer:
+                   sync: str, executor: Executor | None, opts: RobustOptions,
+                   evaluator: str = "fast") -> Scorer:
     if template is None:
         raise ValueError("the robust fitness needs a template gait")
     from firmware_tools.optimise.executors import make_executor
-    from firmware_tools.physics.check import _check_one
+    from firmware_tools.physics.check import check_function
     from firmware_tools.physics.perturb import random_set
     from firmware_tools.physics.robustness import real_speed
 
     tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
     robots = random_set(robot, opts.robots, opts.seed)
     run = executor or make_executor(None, workers)
+    check_one = check_function(evaluator)
 
     def score(cands: np.ndarray) -> np.ndarray:
         ev = evaluate_population(cands, rp, robot, event, "grounded", workers, sync)
         todo = np.flatnonzero(np.isfinite(ev.score))
         jobs = [(tmpl.with_waypoints(cands[i]), robot, physics_cycles, 200.0, p)
                 for i in todo for p in robots]
-        speeds = np.array([real_speed(r) for r in run.map(_check_one, jobs)])
+        speeds = np.array([real_speed(r) for r in run.map(check_one, jobs)])
         speeds = speeds.reshape(len(todo), len(robots))
         out = np.full(len(cands), -np.inf)
         for row, i in enumerate(todo):
@@ -154,12 +161,13 @@ def optimise(
     sync: str = LEGACY_SYNC,
     executor: Executor | None = None,
     robust: RobustOptions | None = None,
+    evaluator: str = "fast",
 ) -> OptimiseResult:
     """Run until ``generations`` generations or ``budget`` evaluations (whichever first)."""
     if generations is None and budget is None:
         raise ValueError("give generations or budget")
     score = scorer(rp, robot, event, fitness, workers, template, physics_cycles, sync, executor,
-                   robust)
+                   robust, evaluator)
     with threadpool_limits(1, user_api="blas"):
         return _run(optimiser, score, generations, budget, on_generation)
 

@@ -15,11 +15,13 @@ each waypoint makes the real cycle longer than the model's ideal motors do.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from firmware_tools.calibration.file import Calibration
+from firmware_tools.io.errors import UserError
 from firmware_tools.model import kinematics
 from firmware_tools.model.engine import GaitEngine
 from firmware_tools.model.events import event_spec
@@ -308,20 +310,39 @@ def _check_one(args: tuple) -> PhysicsResult:
                          perturbation=pert[0] if pert else None)
 
 
+#: The physics evaluators: ``fast`` (physics/fast.py: the runtime's rules compiled, the
+#: same Plant; the default of the optimiser's physics fitnesses and the robustness
+#: report) and ``runtime`` (the reference: the Python runtime on a PhysicsBus).
+EVALUATORS = ("fast", "runtime")
+
+
+def check_function(evaluator: str = "fast") -> Callable[[tuple], PhysicsResult]:
+    """The job function of ``evaluator``: ``(gait, robot, cycles, rate[, perturbation])``
+    -> PhysicsResult, picklable for process pools and clusters."""
+    if evaluator == "runtime":
+        return _check_one
+    if evaluator == "fast":
+        from firmware_tools.physics.fast import fast_one  # numba: only when it is used
+
+        return fast_one
+    raise UserError(f"--evaluator {evaluator!r}: expected one of {', '.join(EVALUATORS)}")
+
+
 def physics_population(gaits: list[GaitTable], robot: RobotDescription, cycles: int = 3,
                        rate: float = 200.0, workers: int = 1,
-                       executor: object = None) -> list[PhysicsResult]:
+                       executor: object = None, evaluator: str = "fast") -> list[PhysicsResult]:
     """Physics checks of many gaits, over ``workers`` processes (MuJoCo and the runtime
     loop are Python-driven, so processes, not threads, use both cores), or on an
     ``executor`` (anything with ``map(fn, jobs)``: local processes or a cluster)."""
+    fn = check_function(evaluator)
     jobs = [(g, robot, cycles, rate) for g in gaits]
     if executor is not None:
-        return list(executor.map(_check_one, jobs))
+        return list(executor.map(fn, jobs))
     if workers <= 1 or len(jobs) <= 1:
-        return [_check_one(j) for j in jobs]
+        return [fn(j) for j in jobs]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(workers, mp_context=ctx) as ex:
-        return list(ex.map(_check_one, jobs, chunksize=max(1, len(jobs) // (4 * workers))))
+        return list(ex.map(fn, jobs, chunksize=max(1, len(jobs) // (4 * workers))))

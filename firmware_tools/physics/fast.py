@@ -563,9 +563,11 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
             check_calibration(cal, robot)
         except CalibrationRefused as exc:
             raise PreflightError(str(exc)) from None
-        res = plant.reply()  # read_positions: one limp period, its reply
+        # PhysicsBus.read_positions: a command to the readings (limp: no torque), its reply.
+        held = plant.reply()[0]
+        res = plant.reply()
         zero = np.zeros(12)
-        plant.command(d.qpos[pm.qpos_adr], zero, zero.copy(), zero.copy())
+        plant.command(held, zero, zero.copy(), zero.copy())
         plant.advance()
         plan = plan_start(res[0], cal, robot, start)
     except PreflightError as exc:

@@ -18,7 +18,7 @@ import numpy as np
 
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
-from firmware_tools.physics.check import PhysicsResult, _check_one
+from firmware_tools.physics.check import PhysicsResult, check_function
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set, tiny_set
 
 QUANTILES = (0.1, 0.2, 0.5, 0.9)
@@ -107,9 +107,12 @@ def _finite(v: float) -> float | None:
 def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, random: int = 32,
                seed: int = 1, tiny: int = 8, long_cycles: int = 60, rate: float = 200.0,
                executor: Any = None,
-               progress: Callable[[int, int], None] | None = None) -> RobustnessReport:
+               progress: Callable[[int, int], None] | None = None,
+               evaluator: str = "fast") -> RobustnessReport:
     """The whole report for ``gait``; ``executor`` (``map``) spreads the runs; ``progress``
-    is called with (runs done, runs in all)."""
+    is called with (runs done, runs in all); ``evaluator``: ``fast`` (physics/fast.py) or
+    ``runtime`` (the reference, the Python runtime on a PhysicsBus: the same figures)."""
+    check_one = check_function(evaluator)
     sets: dict[str, list[Perturbation]] = {"fixed": fixed_set()}
     if random:
         sets["random"] = random_set(robot, random, seed)
@@ -125,8 +128,8 @@ def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, rando
     for i in range(0, len(jobs), step):
         chunk = jobs[i:i + step]
         args = [(gait, robot, c, rate, p) for _, p, c in chunk]
-        results = executor.map(_check_one, args) if executor is not None else \
-            [_check_one(a) for a in args]
+        results = executor.map(check_one, args) if executor is not None else \
+            [check_one(a) for a in args]
         for (name, p, _), r in zip(chunk, results, strict=True):
             report.runs.setdefault(name, []).append((p.label, r))
         done += len(chunk)
