@@ -29,6 +29,7 @@ from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.jit import jitable
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.physics.bus import PhysicsBus
+from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.runtime.loop import RunSummary, Runtime, RuntimeSettings
@@ -58,6 +59,16 @@ class PhysicsResult:
     max_slip: float  # m: largest horizontal travel of a foot during one stance
     fell: bool
     reason: str | None
+    # Feasibility (physics/feasibility.py), over the gait's ticks, sampled every MuJoCo step.
+    peak_torque: float = math.nan  # N·m
+    peak_torque_ratio: float = math.nan  # of the torque-speed line at that speed
+    saturated: float = math.nan  # fraction of joint-samples at the line
+    peak_joint_speed: float = math.nan  # rad/s
+    joint_speed_p95: float = math.nan  # rad/s, of the fastest joint
+    airborne: float = math.nan  # fraction of the time with no foot down
+    slip_median: float = math.nan  # m/s, grounded feet's horizontal speed
+    slip_max: float = math.nan
+    impact: float = math.nan  # peak total vertical contact force / weight
 
     def to_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -73,6 +84,15 @@ class PhysicsResult:
                 f"roll ≤ {math.degrees(self.max_roll):.1f}°, pitch ≤ "
                 f"{math.degrees(self.max_pitch):.1f}°, stance slip ≤ {self.max_slip * 1000:.1f} mm"
                 + (f" [{self.reason}]" if self.reason else ""))
+
+    def format_feasibility(self) -> str:
+        """The feasibility figures as one line (``physics`` prints it under :meth:`format`)."""
+        return (f"feasibility: peak torque {self.peak_torque:.2f} N·m = "
+                f"{self.peak_torque_ratio:.0%} of the torque-speed line (at it "
+                f"{self.saturated:.1%} of the time); peak joint speed "
+                f"{self.peak_joint_speed:.2f} rad/s (p95 {self.joint_speed_p95:.2f}); no foot "
+                f"down {self.airborne:.1%} of the time; stance slip {self.slip_median:.3f} m/s "
+                f"median, {self.slip_max:.3f} max; impact {self.impact:.2f}x weight")
 
 
 # ------------------------------------------------ what both evaluators measure
@@ -183,8 +203,10 @@ def model_figures(gait: GaitTable, robot: RobotDescription) -> ModelFigures:
 
 
 def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: int,
-                   exit_code: int, stop: str, model: ModelFigures) -> PhysicsResult:
-    """The result of a run from its measurements ``m`` and how it ended (both evaluators)."""
+                   exit_code: int, stop: str, model: ModelFigures,
+                   feasibility: dict[str, float] | None = None) -> PhysicsResult:
+    """The result of a run from its measurements ``m``, how it ended and its feasibility
+    figures (physics/feasibility.py ``result_fields``): both evaluators build it here."""
     if m[M_STARTED]:
         x0, y0, t0 = float(m[M_X0]), float(m[M_Y0]), float(m[M_T0])
         x1, y1, yaw, t1 = float(m[M_X1]), float(m[M_Y1]), float(m[M_YAW1]), float(m[M_T1])
@@ -201,7 +223,7 @@ def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: 
         gait.name, gait.event, n, t, t / n if n else math.nan,
         model.cycle_time if model.valid else math.nan, x1 - x0, y1 - y0, yaw, speed,
         model_speed, speed / model_speed if model_speed else math.nan, float(m[M_ROLL]),
-        float(m[M_PITCH]), float(m[M_SLIP]), bool(m[M_FELL]), reason)
+        float(m[M_PITCH]), float(m[M_SLIP]), bool(m[M_FELL]), reason, **(feasibility or {}))
 
 
 def physics_settings(rate: float, cycles: int) -> RuntimeSettings:
@@ -215,8 +237,9 @@ class _Observer:
     """A runtime recorder that watches the simulated body and feet (and forwards)."""
 
     def __init__(self, pm: PhysicsModel, data: object, z0: float, cycles: int,
-                 inner: object = None) -> None:
+                 inner: object = None, feasibility: Feasibility | None = None) -> None:
         self.pm, self.d, self.z0, self.inner = pm, data, z0, inner
+        self.feasibility = feasibility
         self.cycles = cycles
         self.runtime: Runtime | None = None
         self.m, self.stance = new_measurements()
@@ -238,6 +261,8 @@ class _Observer:
             if self.runtime is not None:
                 self.runtime.request_stop("fell")
                 self.runtime.abort("fell")
+        if self.feasibility is not None:  # sampled over the same ticks as the distance
+            self.feasibility.active = not self.m[M_FROZEN]
         if self.inner is not None:
             self.inner.tick(tick, t, setpoint, feedback, grounded, targets)
 
@@ -285,8 +310,9 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     pert = perturbation or NOMINAL
     pm = PhysicsModel(pert.robot(robot), **pert.model_options(robot))
     d, z0 = start_state(pm, gait)
-    bus = PhysicsBus(pm, d, rate, **pert.bus_options())
-    obs = _Observer(pm, d, z0, cycles, recorder)
+    feas = Feasibility(pm, d)
+    bus = PhysicsBus(pm, d, rate, **pert.bus_options(), observer=feas.step)
+    obs = _Observer(pm, d, z0, cycles, recorder, feas)
     settings = physics_settings(rate, cycles)
     # A calibration error: the runtime believes the identity mounting, the joints sit off.
     cal = Calibration(pert.calibration_error(), np.ones((4, 3), dtype=int), robot.reference())
@@ -295,7 +321,7 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     obs.runtime = rt
     summary = rt.run()
     result = physics_result(gait, cycles, obs.m, summary.cycles, summary.exit_code,
-                            summary.stop, model_figures(gait, robot))
+                            summary.stop, model_figures(gait, robot), feas.result_fields())
     return result, summary
 
 

@@ -64,6 +64,8 @@ from firmware_tools.physics import check
 from firmware_tools.physics.check import (
     FALL_HEIGHT,
     FALL_TILT,
+    M_FROZEN,
+    M_STARTED,
     ModelFigures,
     PhysicsResult,
     new_measurements,
@@ -72,6 +74,7 @@ from firmware_tools.physics.check import (
     physics_settings,
     start_state,
 )
+from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel, mjcf
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.physics.plant import Plant
@@ -486,7 +489,9 @@ def _slot(robot: RobotDescription, pert: Perturbation) -> _Slot:
     section is outside the robot's hash)."""
     robot_p = pert.robot(robot)
     options = pert.model_options(robot)
-    key = mjcf(robot_p, **options)
+    # The servo's figures the plant applies (torque-speed line, latencies, noise) are not
+    # all in the MJCF: the actuator model is part of the key.
+    key = repr((mjcf(robot_p, **options), robot_p.actuator, sorted(options.items())))
     slot = _SLOTS.get(key)
     if slot is None:
         slot = _Slot(PhysicsModel(robot_p, **options))
@@ -543,7 +548,8 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     pm = slot.pm
     slot.restore()
     d, z0 = start_state(pm, gait, slot.data)
-    plant = Plant(pm, d, rate, **pert.bus_options())
+    feas = Feasibility(pm, d)  # sampled after every MuJoCo step, as the reference does
+    plant = Plant(pm, d, rate, **pert.bus_options(), observer=feas.step)
     plant.reply()  # PhysicsBus's constructor takes a first reply
     summary = RunSummary(gait.name, gait.event)
     model, stance_steps = fast_model(gait, robot)
@@ -551,7 +557,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
 
     def ended() -> tuple[PhysicsResult, RunSummary]:
         return physics_result(gait, cycles, m, summary.cycles, summary.exit_code,
-                              summary.stop, model), summary
+                              summary.stop, model, feas.result_fields()), summary
 
     # Pre-flight, with the runtime's own checks (the rate's whole timesteps: the Plant).
     check_rate_against_watchdog(rate, robot.actuator.watchdog)
@@ -624,6 +630,8 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
                      xpos, xquat, site_xpos, d.time)
         if code != SEND:
             break
+        if m[M_STARTED]:  # the observer's ticks have begun: feasibility while not frozen
+            feas.active = not m[M_FROZEN]
         reply = answer()[0]  # PhysicsBus.send: the reply, the command, one period
         command(cmd[0].copy(), cmd[1].copy(), kp, kd)
         advance()
