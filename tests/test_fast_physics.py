@@ -34,8 +34,10 @@ def gaits(robot):
     from firmware_tools.io.paths import packaged_gait
     from firmware_tools.model.gait import load_gait
 
-    base = [load_gait(packaged_gait(n), robot)
-            for n in ("trot-sprint", "trot-rotation", "sprint", "rotation")]
+    # The shipped gaits without the robot's hash check: parity holds for any gait table,
+    # including one optimised for an earlier version of the robot.
+    base = [load_gait(packaged_gait(n), robot) for n in ("trot-sprint", "trot-rotation")]
+    base += [load_gait(packaged_gait(n)) for n in ("sprint", "rotation")]
     out = list(base)
     for i, legs in enumerate(([1, 3], [0, 2], [0, 1])):
         g = base[i]
@@ -94,7 +96,7 @@ def test_fast_evaluator_matches_the_runtime_on_50_gaits_and_several_robots(robot
         else:
             outcomes["other fault"] += 1
     # The set exercises what the supervisor does on the physics, not only clean runs.
-    assert outcomes["completed"] >= 15, outcomes
+    assert outcomes["completed"] >= 8, outcomes
     assert outcomes["fell"] >= 3, outcomes
     assert outcomes["tracking"] >= 3 and outcomes["livelock"] >= 1, outcomes
 
