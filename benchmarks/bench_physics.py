@@ -1,11 +1,18 @@
-"""Physics figures: MuJoCo steps per second, and physics checks per second on 1 and 2 cores.
+"""Physics figures: the two physics evaluators side by side, and bare MuJoCo steps.
 
-A physics check here is 3 gait cycles of the sprint trot at 200 Hz (the setting
-``optimise --fitness physics`` uses), driven by the runtime loop.
+A physics check here is 3 gait cycles at 200 Hz (the setting ``optimise --fitness
+physics`` uses) of 16 gaits near the sprint trot. Both evaluators run the same checks
+in the same run: ``runtime`` (the reference: the Python runtime on a PhysicsBus) and
+``fast`` (physics/fast.py: the runtime's rules compiled, the same Plant), on one core
+(one process) and on all cores (2 processes); then the ratio fast / runtime, and the
+fast one against a loop of bare ``mj_step`` calls for the same simulated time (the
+floor: the physics alone, without the Plant's per-step servo law or anything else).
+Run it on a quiet machine (``nice``; nothing else on the cores while measuring).
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -15,38 +22,63 @@ from firmware_tools.physics.check import physics_population, start_state
 from firmware_tools.physics.model import PhysicsModel
 
 
-def steps_per_second(robot, gait, seconds: float = 2.0) -> float:
+def bare_steps(robot, gait, steps: int) -> float:
+    """Seconds (CPU of this process) for ``steps`` bare mj_step calls on one model, from
+    the gait's start pose with the joints held (contacts as in a check)."""
     import mujoco
 
     pm = PhysicsModel(robot)
     d, _ = start_state(pm, gait)
-    d.ctrl[pm.act_p] = d.qpos[pm.qpos_adr]
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        for _ in range(1000):
-            mujoco.mj_step(pm.model, d)
-        n += 1000
-    return n / (time.perf_counter() - t0)
+    d.ctrl[pm.act_p] = 0.0
+    t0 = time.process_time()
+    for _ in range(steps):
+        mujoco.mj_step(pm.model, d)
+    return time.process_time() - t0
+
+
+def simulated_steps(gaits, robot, cycles: int = 3) -> int:
+    """MuJoCo steps the checks of ``gaits`` take (the fast runs' simulated time)."""
+    from firmware_tools.physics.fast import fast_run
+    from firmware_tools.physics.model import TIMESTEP
+
+    total = sum(fast_run(g, robot, cycles=cycles, events=False)[1].total_time for g in gaits)
+    return round(total / TIMESTEP)
 
 
 def main() -> None:
     robot, gait, pop = population("sprint", 16, scale=0.005)
     gaits = [gait.with_waypoints(w) for w in pop]
-    print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}")
-    sps = steps_per_second(robot, gait)
-    print(f"MuJoCo steps/s (1 ms steps, one model): {sps:,.0f} ({sps / 1000:.0f}x real time)")
-    rates = {}
-    for workers in (1, 2):
-        physics_population(gaits[:2], robot, workers=workers)  # warm up
-        t0 = time.perf_counter()
-        res = physics_population(gaits, robot, workers=workers)
-        el = time.perf_counter() - t0
-        rates[workers] = len(gaits) / el
-        fell = sum(r.fell for r in res)
-        print(f"physics checks/s on {workers} core(s): {rates[workers]:.2f} "
-              f"({len(gaits)} gaits x 3 cycles in {el:.1f} s; {fell} fell; median ratio to the "
-              f"model {np.median([r.ratio for r in res]):.0%})")
-    print(f"2-core scaling: {rates[2] / rates[1]:.2f}x")
+    print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}; "
+          f"load average {os.getloadavg()[0]:.2f}")
+    rates: dict[tuple[str, int], float] = {}
+    cpu: dict[str, float] = {}
+    for evaluator in ("runtime", "fast"):
+        physics_population(gaits[:2], robot, evaluator=evaluator)  # warm up (and compile)
+    print(f"{'evaluator':10s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
+          f"{'checks/s, 2 processes':>22s} {'2-process scaling':>18s}")
+    for evaluator in ("runtime", "fast"):
+        w0, c0 = time.perf_counter(), time.process_time()
+        res = physics_population(gaits, robot, workers=1, evaluator=evaluator)
+        rates[evaluator, 1] = len(gaits) / (time.perf_counter() - w0)
+        cpu[evaluator] = (time.process_time() - c0) / len(gaits)
+        w0 = time.perf_counter()
+        res2 = physics_population(gaits, robot, workers=2, evaluator=evaluator)
+        rates[evaluator, 2] = len(gaits) / (time.perf_counter() - w0)
+        assert [r.to_dict() for r in res2] == [r.to_dict() for r in res]
+        print(f"{evaluator:10s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
+              f"{rates[evaluator, 2]:22.2f} {rates[evaluator, 2] / rates[evaluator, 1]:17.2f}x")
+    fell = sum(r.fell for r in res)
+    print(f"({len(gaits)} gaits x 3 cycles; {fell} fell; median ratio to the model "
+          f"{np.median([r.ratio for r in res]):.0%}; both evaluators gave the same results)")
+    print(f"fast / runtime: {rates['fast', 1] / rates['runtime', 1]:.2f}x on one core "
+          f"(CPU {cpu['runtime'] / cpu['fast']:.2f}x), "
+          f"{rates['fast', 2] / rates['runtime', 2]:.2f}x on 2 processes")
+    steps = simulated_steps(gaits, robot)
+    bare = bare_steps(robot, gait, steps) / len(gaits)
+    print(f"bare mj_step for the same simulated time: {bare:.4f} CPU s/check "
+          f"({steps / len(gaits):.0f} steps, {steps / len(gaits) / bare:,.0f} steps/s): the fast "
+          f"evaluator costs {cpu['fast'] / bare:.2f}x the bare steps, the runtime "
+          f"{cpu['runtime'] / bare:.2f}x")
 
 
 def model_vs_physics() -> None:

@@ -638,6 +638,9 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     else:
         raise RuntimeError(f"{gait.name}: the fast physics run did not end in "
                            f"{_MAX_TICKS} ticks")
+    # Simulated seconds of physics this run stepped (the reference's total_time also has
+    # the safe stop's damping and the exits, which are not simulated here).
+    summary.total_time = float(d.time)
     summary.cycles = int(ist[I_CYCLES])
     summary.ticks = int(ist[I_TICK])
     summary.max_tracking_error = float(sst[S_MAX_TRACK])
