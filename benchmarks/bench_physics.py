@@ -52,33 +52,38 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     rates: dict[tuple[str, int], float] = {}
     cpu: dict[str, float] = {}
-    for evaluator in ("runtime", "fast"):
-        physics_population(gaits[:2], robot, evaluator=evaluator)  # warm up (and compile)
-    print(f"{'evaluator':10s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
+    variants = {"runtime": ("runtime", True), "fast": ("fast", True),
+                "fast, lean": ("fast", False)}  # lean: no feasibility figures (the fitnesses)
+    for evaluator, figures in variants.values():
+        physics_population(gaits[:2], robot, evaluator=evaluator, feasibility=figures)
+    print(f"{'evaluator':11s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
           f"{'checks/s, 2 processes':>22s} {'2-process scaling':>18s}")
-    for evaluator in ("runtime", "fast"):
+    for evaluator, (name, figures) in variants.items():
         w0, c0 = time.perf_counter(), time.process_time()
-        res = physics_population(gaits, robot, workers=1, evaluator=evaluator)
+        res = physics_population(gaits, robot, workers=1, evaluator=name, feasibility=figures)
         rates[evaluator, 1] = len(gaits) / (time.perf_counter() - w0)
         cpu[evaluator] = (time.process_time() - c0) / len(gaits)
         w0 = time.perf_counter()
-        res2 = physics_population(gaits, robot, workers=2, evaluator=evaluator)
+        res2 = physics_population(gaits, robot, workers=2, evaluator=name,
+                                  feasibility=figures)
         rates[evaluator, 2] = len(gaits) / (time.perf_counter() - w0)
         assert [r.to_dict() for r in res2] == [r.to_dict() for r in res]
-        print(f"{evaluator:10s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
+        print(f"{evaluator:11s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
               f"{rates[evaluator, 2]:22.2f} {rates[evaluator, 2] / rates[evaluator, 1]:17.2f}x")
     fell = sum(r.fell for r in res)
     print(f"({len(gaits)} gaits x 3 cycles; {fell} fell; median ratio to the model "
           f"{np.median([r.ratio for r in res]):.0%}; both evaluators gave the same results)")
     print(f"fast / runtime: {rates['fast', 1] / rates['runtime', 1]:.2f}x on one core "
           f"(CPU {cpu['runtime'] / cpu['fast']:.2f}x), "
-          f"{rates['fast', 2] / rates['runtime', 2]:.2f}x on 2 processes")
+          f"{rates['fast', 2] / rates['runtime', 2]:.2f}x on 2 processes; lean "
+          f"{rates['fast, lean', 1] / rates['runtime', 1]:.2f}x on one core (CPU "
+          f"{cpu['runtime'] / cpu['fast, lean']:.2f}x)")
     steps = simulated_steps(gaits, robot)
     bare = bare_steps(robot, gait, steps) / len(gaits)
     print(f"bare mj_step for the same simulated time: {bare:.4f} CPU s/check "
           f"({steps / len(gaits):.0f} steps, {steps / len(gaits) / bare:,.0f} steps/s): the fast "
-          f"evaluator costs {cpu['fast'] / bare:.2f}x the bare steps, the runtime "
-          f"{cpu['runtime'] / bare:.2f}x")
+          f"evaluator costs {cpu['fast'] / bare:.2f}x the bare steps "
+          f"({cpu['fast, lean'] / bare:.2f}x lean), the runtime {cpu['runtime'] / bare:.2f}x")
 
 
 def model_vs_physics() -> None:

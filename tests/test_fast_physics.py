@@ -191,3 +191,17 @@ def test_physics_cli_refuses_log_with_the_fast_evaluator(tmp_path, capsys):
                  str(tmp_path / "x.rrd")])
     err = capsys.readouterr().err
     assert code == 2 and "--evaluator runtime" in err and "Traceback" not in err
+
+
+def test_without_feasibility_the_run_is_the_same(robot, gaits, draws):
+    """The feasibility sampling only reads the physics: leaving it out (the optimiser's
+    fitnesses do) changes no other figure, and leaves its figures NaN."""
+    from firmware_tools.physics.feasibility import RESULT_FIELDS
+
+    full = fast_check(gaits[0], robot, cycles=2, perturbation=draws[1])
+    lean = fast_check(gaits[0], robot, cycles=2, perturbation=draws[1], feasibility=False)
+    assert math.isfinite(full.peak_torque) and all(math.isnan(getattr(lean, k))
+                                                   for k in RESULT_FIELDS)
+    a, b = full.to_dict(), lean.to_dict()
+    assert {k: v for k, v in a.items() if k not in RESULT_FIELDS} == \
+        {k: v for k, v in b.items() if k not in RESULT_FIELDS}

@@ -103,7 +103,7 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
         out = np.full(len(cands), -np.inf)
         res = physics_population([tmpl.with_waypoints(cands[i]) for i in todo], robot,
                                  cycles=physics_cycles, workers=n_workers, executor=executor,
-                                 evaluator=evaluator)
+                                 evaluator=evaluator, feasibility=False)
         for i, r in zip(todo, res, strict=True):
             speed = float(ev.speed[i])
             unconfirmed = max(0.0, speed - physics_score(r) / PHYSICS_RATIO)
@@ -127,7 +127,7 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
     tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
     robots = random_set(robot, opts.robots, opts.seed)
     run = executor or make_executor(None, workers)
-    check_one = check_function(evaluator)
+    check_one = check_function(evaluator, feasibility=False)  # only the speed is scored
 
     def score(cands: np.ndarray) -> np.ndarray:
         ev = evaluate_population(cands, rp, robot, event, "grounded", workers, sync)

@@ -342,25 +342,30 @@ def _check_one(args: tuple) -> PhysicsResult:
 EVALUATORS = ("fast", "runtime")
 
 
-def check_function(evaluator: str = "fast") -> Callable[[tuple], PhysicsResult]:
+def check_function(evaluator: str = "fast", feasibility: bool = True
+                   ) -> Callable[[tuple], PhysicsResult]:
     """The job function of ``evaluator``: ``(gait, robot, cycles, rate[, perturbation])``
-    -> PhysicsResult, picklable for process pools and clusters."""
+    -> PhysicsResult, picklable for process pools and clusters. ``feasibility=False``:
+    the fast evaluator leaves the feasibility figures out (NaN; the same run, cheaper);
+    the reference always has them."""
     if evaluator == "runtime":
         return _check_one
     if evaluator == "fast":
-        from firmware_tools.physics.fast import fast_one  # numba: only when it is used
+        from firmware_tools.physics import fast  # numba: only when it is used
 
-        return fast_one
+        return fast.fast_one if feasibility else fast.fast_one_lean
     raise UserError(f"--evaluator {evaluator!r}: expected one of {', '.join(EVALUATORS)}")
 
 
 def physics_population(gaits: list[GaitTable], robot: RobotDescription, cycles: int = 3,
                        rate: float = 200.0, workers: int = 1,
-                       executor: object = None, evaluator: str = "fast") -> list[PhysicsResult]:
+                       executor: object = None, evaluator: str = "fast",
+                       feasibility: bool = True) -> list[PhysicsResult]:
     """Physics checks of many gaits, over ``workers`` processes (MuJoCo and the runtime
     loop are Python-driven, so processes, not threads, use both cores), or on an
-    ``executor`` (anything with ``map(fn, jobs)``: local processes or a cluster)."""
-    fn = check_function(evaluator)
+    ``executor`` (anything with ``map(fn, jobs)``: local processes or a cluster);
+    ``evaluator`` and ``feasibility`` as :func:`check_function`."""
+    fn = check_function(evaluator, feasibility)
     jobs = [(g, robot, cycles, rate) for g in gaits]
     if executor is not None:
         return list(executor.map(fn, jobs))

@@ -88,8 +88,8 @@ from firmware_tools.runtime.summary import EXIT_FAULT, EXIT_OK, EXIT_PREFLIGHT, 
 from firmware_tools.runtime.supervisor import LivelockWatch, PreflightError, nominal_stance_ticks
 from firmware_tools.sim import batch
 
-__all__ = ["fast_check", "fast_evaluate", "fast_model", "fast_one", "fast_population",
-           "fast_run", "warm_up"]
+__all__ = ["fast_check", "fast_evaluate", "fast_model", "fast_one", "fast_one_lean",
+           "fast_population", "fast_run", "warm_up"]
 
 
 def _cache_dir() -> str:
@@ -538,18 +538,26 @@ def _fault_text(kind: int, I: np.ndarray, S: np.ndarray, robot: RobotDescription
 
 def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
              rate: float = 200.0, perturbation: Perturbation | None = None,
-             events: bool = True) -> tuple[PhysicsResult, RunSummary]:
+             events: bool = True, feasibility: bool = True
+             ) -> tuple[PhysicsResult, RunSummary]:
     """The physics check of ``gait`` (as :func:`~firmware_tools.physics.check.physics_run`)
     with the runtime's rules compiled; the summary carries the engine events by tick
-    (``events``), the ticks, cycles, how the run ended and its exit code."""
+    (``events``), the ticks, cycles, how the run ended and its exit code.
+
+    ``feasibility``: sample the feasibility figures after every MuJoCo step, as the
+    reference does (physics/feasibility.py); without it they are NaN and the run is the
+    same (the sampling only reads the physics) but costs less than half (a Python
+    observer per MuJoCo step): what the optimiser's fitnesses, which do not use them,
+    ask for."""
     pert = perturbation or NOMINAL
     settings = physics_settings(rate, cycles)
     slot = _slot(robot, pert)
     pm = slot.pm
     slot.restore()
     d, z0 = start_state(pm, gait, slot.data)
-    feas = Feasibility(pm, d)  # sampled after every MuJoCo step, as the reference does
-    plant = Plant(pm, d, rate, **pert.bus_options(), observer=feas.step)
+    feas = Feasibility(pm, d) if feasibility else None  # after every MuJoCo step
+    plant = Plant(pm, d, rate, **pert.bus_options(),
+                  observer=feas.step if feas is not None else None)
     plant.reply()  # PhysicsBus's constructor takes a first reply
     summary = RunSummary(gait.name, gait.event)
     model, stance_steps = fast_model(gait, robot)
@@ -557,7 +565,8 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
 
     def ended() -> tuple[PhysicsResult, RunSummary]:
         return physics_result(gait, cycles, m, summary.cycles, summary.exit_code,
-                              summary.stop, model, feas.result_fields()), summary
+                              summary.stop, model,
+                              feas.result_fields() if feas is not None else None), summary
 
     # Pre-flight, with the runtime's own checks (the rate's whole timesteps: the Plant).
     check_rate_against_watchdog(rate, robot.actuator.watchdog)
@@ -630,7 +639,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
                      xpos, xquat, site_xpos, d.time)
         if code != SEND:
             break
-        if m[M_STARTED]:  # the observer's ticks have begun: feasibility while not frozen
+        if feas is not None and m[M_STARTED]:  # sampled while the distance is
             feas.active = not m[M_FROZEN]
         reply = answer()[0]  # PhysicsBus.send: the reply, the command, one period
         command(cmd[0].copy(), cmd[1].copy(), kp, kd)
@@ -660,9 +669,11 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
 
 
 def fast_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
-               rate: float = 200.0, perturbation: Perturbation | None = None) -> PhysicsResult:
+               rate: float = 200.0, perturbation: Perturbation | None = None,
+               feasibility: bool = True) -> PhysicsResult:
     """:func:`~firmware_tools.physics.check.physics_check` on the fast evaluator."""
-    return fast_run(gait, robot, cycles, rate, perturbation, events=False)[0]
+    return fast_run(gait, robot, cycles, rate, perturbation, events=False,
+                    feasibility=feasibility)[0]
 
 
 def fast_one(args: tuple) -> PhysicsResult:
@@ -670,6 +681,13 @@ def fast_one(args: tuple) -> PhysicsResult:
     gait, robot, cycles, rate, *pert = args
     return fast_check(gait, robot, cycles=cycles, rate=rate,
                       perturbation=pert[0] if pert else None)
+
+
+def fast_one_lean(args: tuple) -> PhysicsResult:
+    """:func:`fast_one` without the feasibility figures (NaN): the same run, cheaper."""
+    gait, robot, cycles, rate, *pert = args
+    return fast_check(gait, robot, cycles=cycles, rate=rate,
+                      perturbation=pert[0] if pert else None, feasibility=False)
 
 
 def fast_evaluate(jobs: Sequence[tuple], executor: Any = None) -> list[PhysicsResult]:
