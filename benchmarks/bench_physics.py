@@ -24,16 +24,39 @@ from firmware_tools.physics.model import PhysicsModel
 
 def bare_steps(robot, gait, steps: int) -> float:
     """Seconds (CPU of this process) for ``steps`` bare mj_step calls on one model, from
-    the gait's start pose with the joints held (contacts as in a check)."""
+    the gait's start pose, the robot standing (a lower bound: the solver works less on a
+    still robot than on a walking one)."""
     import mujoco
 
     pm = PhysicsModel(robot)
     d, _ = start_state(pm, gait)
-    d.ctrl[pm.act_p] = 0.0
     t0 = time.process_time()
     for _ in range(steps):
         mujoco.mj_step(pm.model, d)
     return time.process_time() - t0
+
+
+def time_in_mj_step(run) -> tuple[float, float]:
+    """Wall seconds of ``run()`` and of the mj_step calls inside it (the very steps of
+    the very runs: the physics alone, for the same simulated time)."""
+    import mujoco
+
+    original = mujoco.mj_step
+    spent = [0.0]
+
+    def timed(m, d, *args):
+        t = time.perf_counter()
+        original(m, d, *args)
+        spent[0] += time.perf_counter() - t
+
+    mujoco.mj_step = timed
+    try:
+        t0 = time.perf_counter()
+        run()
+        total = time.perf_counter() - t0
+    finally:
+        mujoco.mj_step = original
+    return total, spent[0]
 
 
 def simulated_steps(gaits, robot, cycles: int = 3) -> int:
@@ -78,9 +101,16 @@ def main() -> None:
           f"{rates['fast', 2] / rates['runtime', 2]:.2f}x on 2 processes; lean "
           f"{rates['fast, lean', 1] / rates['runtime', 1]:.2f}x on one core (CPU "
           f"{cpu['runtime'] / cpu['fast, lean']:.2f}x)")
+    print("time inside mj_step during the same runs (one process, wall):")
+    for evaluator, (name, figures) in variants.items():
+        total, inside = time_in_mj_step(lambda n=name, f=figures: physics_population(
+            gaits, robot, workers=1, evaluator=n, feasibility=f))
+        print(f"  {evaluator:11s} {total / len(gaits):.4f} s/check, mj_step "
+              f"{inside / len(gaits):.4f} s/check ({inside / total:.0%}): "
+              f"{total / inside:.2f}x the bare steps of its runs")
     steps = simulated_steps(gaits, robot)
     bare = bare_steps(robot, gait, steps) / len(gaits)
-    print(f"bare mj_step for the same simulated time: {bare:.4f} CPU s/check "
+    print(f"bare mj_step, the robot standing, same simulated time: {bare:.4f} CPU s/check "
           f"({steps / len(gaits):.0f} steps, {steps / len(gaits) / bare:,.0f} steps/s): the fast "
           f"evaluator costs {cpu['fast'] / bare:.2f}x the bare steps "
           f"({cpu['fast, lean'] / bare:.2f}x lean), the runtime {cpu['runtime'] / bare:.2f}x")
