@@ -205,3 +205,16 @@ def test_without_feasibility_the_run_is_the_same(robot, gaits, draws):
     a, b = full.to_dict(), lean.to_dict()
     assert {k: v for k, v in a.items() if k not in RESULT_FIELDS} == \
         {k: v for k, v in b.items() if k not in RESULT_FIELDS}
+
+
+def test_threads_of_one_process_do_not_share_a_model(robot, gaits):
+    """A cluster worker may run two tasks at once on threads: each thread steps its own
+    MjData, so the results are the serial ones."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = [(g, robot, 1, 200.0) for g in gaits[:4]]
+    from firmware_tools.physics.fast import fast_one
+
+    serial = [fast_one(j).to_dict() for j in jobs]
+    with ThreadPoolExecutor(2) as ex:
+        assert [r.to_dict() for r in ex.map(fast_one, jobs)] == serial

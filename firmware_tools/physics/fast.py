@@ -22,7 +22,7 @@ is stepped between calls, with the calls :class:`PhysicsBus` makes, in its order
 - the model's cycle time, speed and nominal stance (for the livelock bound) come from a
   compiled pass of the reference simulator's loop, cached per gait.
 
-One ``MjData`` per compiled model and process, reused across evaluations
+One ``MjData`` per compiled model and worker (process or thread), reused across evaluations
 (``mj_resetData`` + the start state, which is what a fresh one is); models are cached per
 robot draw (by their MJCF), with the fields the Plant changes restored before each run.
 What happens after a run ends (the safe stop's damping, the exits) is not simulated:
@@ -32,6 +32,7 @@ nothing is measured there.
 from __future__ import annotations
 
 import hashlib
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
@@ -175,6 +176,7 @@ def _model_pass(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, out):
 
 
 _MODEL_CACHE: OrderedDict[tuple, tuple[ModelFigures, int]] = OrderedDict()
+_MODEL_LOCK = threading.Lock()
 
 
 def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, int]:
@@ -183,10 +185,11 @@ def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, 
     compiled pass of the reference simulator's loop; cached per gait."""
     key = (robot.sha256, gait.event, gait.sync, gait.waypoints.tobytes(),
            gait.rp_array.tobytes())
-    hit = _MODEL_CACHE.get(key)
-    if hit is not None:
-        _MODEL_CACHE.move_to_end(key)
-        return hit
+    with _MODEL_LOCK:
+        hit = _MODEL_CACHE.get(key)
+        if hit is not None:
+            _MODEL_CACHE.move_to_end(key)
+            return hit
     W = np.ascontiguousarray(gait.waypoints, dtype=np.float64)
     rp = np.ascontiguousarray(gait.rp_array, dtype=np.bool_)
     s0, s1 = stance_run(tuple(bool(v) for v in rp))
@@ -205,9 +208,10 @@ def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, 
         speed = cycle_travel(wp_feet, gait.rp_array, EVENTS[gait.event].travel) / t
     stance = max(longest, 1) if valid else max(n, 1)
     hit = (ModelFigures(valid, t, speed), stance)
-    _MODEL_CACHE[key] = hit
-    if len(_MODEL_CACHE) > 512:
-        _MODEL_CACHE.popitem(last=False)
+    with _MODEL_LOCK:
+        _MODEL_CACHE[key] = hit
+        if len(_MODEL_CACHE) > 512:
+            _MODEL_CACHE.popitem(last=False)
     return hit
 
 
@@ -480,7 +484,8 @@ class _Slot:
             getattr(self.pm.model, name)[...] = value
 
 
-_SLOTS: OrderedDict[str, _Slot] = OrderedDict()
+#: Per thread (a cluster's worker may run tasks on several threads): its models and data.
+_LOCAL = threading.local()
 _MAX_SLOTS = 96
 
 
@@ -492,14 +497,17 @@ def _slot(robot: RobotDescription, pert: Perturbation) -> _Slot:
     # The servo's figures the plant applies (torque-speed line, latencies, noise) are not
     # all in the MJCF: the actuator model is part of the key.
     key = repr((mjcf(robot_p, **options), robot_p.actuator, sorted(options.items())))
-    slot = _SLOTS.get(key)
+    slots: OrderedDict[str, _Slot] | None = getattr(_LOCAL, "slots", None)
+    if slots is None:
+        slots = _LOCAL.slots = OrderedDict()
+    slot = slots.get(key)
     if slot is None:
         slot = _Slot(PhysicsModel(robot_p, **options))
-        _SLOTS[key] = slot
-        if len(_SLOTS) > _MAX_SLOTS:
-            _SLOTS.popitem(last=False)
+        slots[key] = slot
+        if len(slots) > _MAX_SLOTS:
+            slots.popitem(last=False)
     else:
-        _SLOTS.move_to_end(key)
+        slots.move_to_end(key)
     return slot
 
 
