@@ -19,6 +19,9 @@ is stepped between calls, with the calls :class:`PhysicsBus` makes, in its order
   parity tests (tests/test_fast_physics.py) hold them to the runtime's events, ticks,
   stop reasons and figures. Rules that cannot fire on simulated time (missed replies,
   overruns, the host-stall watchdog, servo-reported faults, late replies) are left out.
+- the feasibility figures are the same :class:`~firmware_tools.physics.feasibility.
+  Feasibility` observer on the Plant, sampled over the same ticks (``feasibility=False``
+  leaves it out: the same run, its figures NaN, what the optimiser's fitnesses ask for);
 - the model's cycle time, speed and nominal stance (for the livelock bound) come from a
   compiled pass of the reference simulator's loop, cached per gait.
 
