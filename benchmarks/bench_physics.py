@@ -1,11 +1,18 @@
-"""Physics figures: MuJoCo steps per second, and physics checks per second on 1 and 2 cores.
+"""Physics figures: the two physics evaluators side by side, and bare MuJoCo steps.
 
-A physics check here is 3 gait cycles of the sprint trot at 200 Hz (the setting
-``optimise --fitness physics`` uses), driven by the runtime loop.
+A physics check here is 3 gait cycles at 200 Hz (the setting ``optimise --fitness
+physics`` uses) of 16 gaits near the sprint trot. Both evaluators run the same checks
+in the same run: ``runtime`` (the reference: the Python runtime on a PhysicsBus) and
+``fast`` (physics/fast.py: the runtime's rules compiled, the same Plant), on one core
+(one process) and on all cores (2 processes); then the ratio fast / runtime, and the
+fast one against a loop of bare ``mj_step`` calls for the same simulated time (the
+floor: the physics alone, without the Plant's per-step servo law or anything else).
+Run it on a quiet machine (``nice``; nothing else on the cores while measuring).
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -15,38 +22,98 @@ from firmware_tools.physics.check import physics_population, start_state
 from firmware_tools.physics.model import PhysicsModel
 
 
-def steps_per_second(robot, gait, seconds: float = 2.0) -> float:
+def bare_steps(robot, gait, steps: int) -> float:
+    """Seconds (CPU of this process) for ``steps`` bare mj_step calls on one model, from
+    the gait's start pose, the robot standing (a lower bound: the solver works less on a
+    still robot than on a walking one)."""
     import mujoco
 
     pm = PhysicsModel(robot)
     d, _ = start_state(pm, gait)
-    d.ctrl[pm.act_p] = d.qpos[pm.qpos_adr]
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        for _ in range(1000):
-            mujoco.mj_step(pm.model, d)
-        n += 1000
-    return n / (time.perf_counter() - t0)
+    t0 = time.process_time()
+    for _ in range(steps):
+        mujoco.mj_step(pm.model, d)
+    return time.process_time() - t0
+
+
+def time_in_mj_step(run) -> tuple[float, float]:
+    """Wall seconds of ``run()`` and of the mj_step calls inside it (the very steps of
+    the very runs: the physics alone, for the same simulated time)."""
+    import mujoco
+
+    original = mujoco.mj_step
+    spent = [0.0]
+
+    def timed(m, d, *args):
+        t = time.perf_counter()
+        original(m, d, *args)
+        spent[0] += time.perf_counter() - t
+
+    mujoco.mj_step = timed
+    try:
+        t0 = time.perf_counter()
+        run()
+        total = time.perf_counter() - t0
+    finally:
+        mujoco.mj_step = original
+    return total, spent[0]
+
+
+def simulated_steps(gaits, robot, cycles: int = 3) -> int:
+    """MuJoCo steps the checks of ``gaits`` take (the fast runs' simulated time)."""
+    from firmware_tools.physics.fast import fast_run
+    from firmware_tools.physics.model import TIMESTEP
+
+    total = sum(fast_run(g, robot, cycles=cycles, events=False)[1].total_time for g in gaits)
+    return round(total / TIMESTEP)
 
 
 def main() -> None:
     robot, gait, pop = population("sprint", 16, scale=0.005)
     gaits = [gait.with_waypoints(w) for w in pop]
-    print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}")
-    sps = steps_per_second(robot, gait)
-    print(f"MuJoCo steps/s (1 ms steps, one model): {sps:,.0f} ({sps / 1000:.0f}x real time)")
-    rates = {}
-    for workers in (1, 2):
-        physics_population(gaits[:2], robot, workers=workers)  # warm up
-        t0 = time.perf_counter()
-        res = physics_population(gaits, robot, workers=workers)
-        el = time.perf_counter() - t0
-        rates[workers] = len(gaits) / el
-        fell = sum(r.fell for r in res)
-        print(f"physics checks/s on {workers} core(s): {rates[workers]:.2f} "
-              f"({len(gaits)} gaits x 3 cycles in {el:.1f} s; {fell} fell; median ratio to the "
-              f"model {np.median([r.ratio for r in res]):.0%})")
-    print(f"2-core scaling: {rates[2] / rates[1]:.2f}x")
+    print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}; "
+          f"load average {os.getloadavg()[0]:.2f}")
+    rates: dict[tuple[str, int], float] = {}
+    cpu: dict[str, float] = {}
+    variants = {"runtime": ("runtime", True), "fast": ("fast", True),
+                "fast, lean": ("fast", False)}  # lean: no feasibility figures (the fitnesses)
+    for evaluator, figures in variants.values():
+        physics_population(gaits[:2], robot, evaluator=evaluator, feasibility=figures)
+    print(f"{'evaluator':11s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
+          f"{'checks/s, 2 processes':>22s} {'2-process scaling':>18s}")
+    for evaluator, (name, figures) in variants.items():
+        w0, c0 = time.perf_counter(), time.process_time()
+        res = physics_population(gaits, robot, workers=1, evaluator=name, feasibility=figures)
+        rates[evaluator, 1] = len(gaits) / (time.perf_counter() - w0)
+        cpu[evaluator] = (time.process_time() - c0) / len(gaits)
+        w0 = time.perf_counter()
+        res2 = physics_population(gaits, robot, workers=2, evaluator=name,
+                                  feasibility=figures)
+        rates[evaluator, 2] = len(gaits) / (time.perf_counter() - w0)
+        assert [r.to_dict() for r in res2] == [r.to_dict() for r in res]
+        print(f"{evaluator:11s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
+              f"{rates[evaluator, 2]:22.2f} {rates[evaluator, 2] / rates[evaluator, 1]:17.2f}x")
+    fell = sum(r.fell for r in res)
+    print(f"({len(gaits)} gaits x 3 cycles; {fell} fell; median ratio to the model "
+          f"{np.median([r.ratio for r in res]):.0%}; both evaluators gave the same results)")
+    print(f"fast / runtime: {rates['fast', 1] / rates['runtime', 1]:.2f}x on one core "
+          f"(CPU {cpu['runtime'] / cpu['fast']:.2f}x), "
+          f"{rates['fast', 2] / rates['runtime', 2]:.2f}x on 2 processes; lean "
+          f"{rates['fast, lean', 1] / rates['runtime', 1]:.2f}x on one core (CPU "
+          f"{cpu['runtime'] / cpu['fast, lean']:.2f}x)")
+    print("time inside mj_step during the same runs (one process, wall):")
+    for evaluator, (name, figures) in variants.items():
+        total, inside = time_in_mj_step(lambda n=name, f=figures: physics_population(
+            gaits, robot, workers=1, evaluator=n, feasibility=f))
+        print(f"  {evaluator:11s} {total / len(gaits):.4f} s/check, mj_step "
+              f"{inside / len(gaits):.4f} s/check ({inside / total:.0%}): "
+              f"{total / inside:.2f}x the bare steps of its runs")
+    steps = simulated_steps(gaits, robot)
+    bare = bare_steps(robot, gait, steps) / len(gaits)
+    print(f"bare mj_step, the robot standing, same simulated time: {bare:.4f} CPU s/check "
+          f"({steps / len(gaits):.0f} steps, {steps / len(gaits) / bare:,.0f} steps/s): the fast "
+          f"evaluator costs {cpu['fast'] / bare:.2f}x the bare steps "
+          f"({cpu['fast, lean'] / bare:.2f}x lean), the runtime {cpu['runtime'] / bare:.2f}x")
 
 
 def model_vs_physics() -> None:

@@ -18,7 +18,7 @@ import numpy as np
 
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
-from firmware_tools.physics.check import PhysicsResult, _check_one
+from firmware_tools.physics.check import PhysicsResult, check_function
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set, tiny_set
 from firmware_tools.runtime.store import motion_sha256
 
@@ -30,6 +30,18 @@ def real_speed(r: PhysicsResult) -> float:
     if r.fell or r.reason is not None or not math.isfinite(r.speed):
         return 0.0
     return r.speed
+
+
+def _feasibility(res: list[PhysicsResult]) -> dict[str, float | None]:
+    """The runs' feasibility figures (physics/feasibility.py): the worst over the runs of
+    the peaks, the median of the typical ones."""
+    def agg(fn: Any, key: str) -> float | None:
+        vals = [getattr(r, key) for r in res if math.isfinite(getattr(r, key))]
+        return float(fn(vals)) if vals else None
+    return {"peak_torque_ratio": agg(max, "peak_torque_ratio"),
+            "peak_joint_speed": agg(max, "peak_joint_speed"),
+            "airborne": agg(np.median, "airborne"), "slip_median": agg(np.median, "slip_median"),
+            "slip_max": agg(max, "slip_max"), "impact": agg(max, "impact")}
 
 
 def succeeded(r: PhysicsResult, bar: float) -> bool:
@@ -63,6 +75,7 @@ class RobustnessReport:
             out["spread"] = (float((np.quantile(speeds, 0.9) - np.quantile(speeds, 0.1)) / med)
                              if med > 0 else None)
             out["failed"] = [label for label, r in rows if not succeeded(r, 0.7)]
+            out["feasibility"] = _feasibility(res)
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -111,9 +124,12 @@ def _finite(v: float) -> float | None:
 def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, random: int = 32,
                seed: int = 1, tiny: int = 8, long_cycles: int = 60, rate: float = 200.0,
                executor: Any = None,
-               progress: Callable[[int, int], None] | None = None) -> RobustnessReport:
+               progress: Callable[[int, int], None] | None = None,
+               evaluator: str = "fast") -> RobustnessReport:
     """The whole report for ``gait``; ``executor`` (``map``) spreads the runs; ``progress``
-    is called with (runs done, runs in all)."""
+    is called with (runs done, runs in all); ``evaluator``: ``fast`` (physics/fast.py) or
+    ``runtime`` (the reference, the Python runtime on a PhysicsBus: the same figures)."""
+    check_one = check_function(evaluator)
     sets: dict[str, list[Perturbation]] = {"fixed": fixed_set()}
     if random:
         sets["random"] = random_set(robot, random, seed)
@@ -129,8 +145,8 @@ def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, rando
     for i in range(0, len(jobs), step):
         chunk = jobs[i:i + step]
         args = [(gait, robot, c, rate, p) for _, p, c in chunk]
-        results = executor.map(_check_one, args) if executor is not None else \
-            [_check_one(a) for a in args]
+        results = executor.map(check_one, args) if executor is not None else \
+            [check_one(a) for a in args]
         for (name, p, _), r in zip(chunk, results, strict=True):
             report.runs.setdefault(name, []).append((p.label, r))
         done += len(chunk)
