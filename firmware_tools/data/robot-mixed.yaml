@@ -17,7 +17,7 @@ mass:
   m_body: 0.800    # at O
   m_motor: 0.060   # each of the 12 motors
 motor:
-  v_m: 6.0                     # constant motor speed (rad/s)
+  v_m: 3.0                     # constant motor speed (rad/s): what the XL430 holds under load (DECISIONS)
   q_min: [-1.0, -1.2, 0.2]     # joint limits (q1, q2, q3)
   q_max: [1.0, 1.5, 2.6]
 contact:
