@@ -235,8 +235,8 @@ def test_the_run_moves_the_body_in_the_world_as_the_model_says(tmp_path, robot, 
     data = read_rrd(log)
     t, pos, quat = body_poses(data["/robot"], index="time")
     ends = [tt for tt, x in text_log(data["/events"]) if x == "cycle complete"]
-    i = int(np.searchsorted(t, ends[-1]))
-    assert abs(t[i] - ends[-1]) < 1e-9
+    i = int(np.argmin(np.abs(t - ends[-1])))  # the pose logged with the last cycle's end
+    assert abs(t[i] - ends[-1]) < 1e-6  # the same tick (times are sums of periods: 1e-9 off)
     expected = 3 * summary.travel_per_cycle  # the model's distance (m) or angle (rad)
     yaw = _yaw(quat)
     if name == "sprint":
@@ -248,16 +248,20 @@ def test_the_run_moves_the_body_in_the_world_as_the_model_says(tmp_path, robot, 
         assert other < 0.02
     # integrated from the grounded feet: within 10 % of the model's travel per cycle
     assert expected > 0 and abs(moved - expected) < 0.10 * expected, (moved, expected)
-    # the path follows the body
+    # the body stands on the floor (z = 0): the grounded feet touch it
+    assert np.all(pos[:, 2] > 0.05)
+    # the path follows the body (a turn on the spot may never move it PATH_STEP)
+    from firmware_tools.recording.rerun import PATH_STEP, component_series
+
     paths = [e for e in data if e.startswith("/world/path/")]
-    assert paths
-    from firmware_tools.recording.rerun import component_series
+    travelled = float(np.max(np.hypot(*(pos[:, :2] - pos[0, :2]).T)))
+    assert bool(paths) == (travelled >= PATH_STEP), travelled
+    if not paths:
+        return
 
     _, strips = component_series(data[sorted(paths)[-1]], "LineStrips3D:strips")
     last = np.array(strips[-1][0])
     np.testing.assert_allclose(last[-1], pos[-1], atol=0.0021)  # PATH_STEP + float32
-    # the body stands on the floor (z = 0): the grounded feet touch it
-    assert np.all(pos[:, 2] > 0.05)
 
 
 @pytest.mark.parametrize("name", ["sprint", "rotation"])
