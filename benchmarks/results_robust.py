@@ -32,7 +32,7 @@ from _common import GAITS, REPO_ROOT, commit, machine
 from firmware_tools.model.gait import GaitTable, load_gait
 from firmware_tools.model.robot import RobotDescription, load_robot
 from firmware_tools.optimise.executors import make_executor
-from firmware_tools.physics.check import _check_one
+from firmware_tools.physics.check import EVALUATORS, check_function
 from firmware_tools.physics.perturb import NOMINAL, random_set
 from firmware_tools.physics.robustness import real_speed, succeeded
 
@@ -47,14 +47,14 @@ def _kp_robot(robot: RobotDescription, kp: float) -> RobotDescription:
 
 
 def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cycles: int,
-            executor: object) -> dict:
+            executor: object, evaluator: str = "fast") -> dict:
     held = random_set(robot, robots, HELD_OUT_SEED)
     jobs = [(gait, robot, cycles, 200.0, p) for p in held]
     kps = [round(19.0 + 0.1 * i, 1) for i in range(21)]
     jobs += [(gait, _kp_robot(robot, kp), cycles, 200.0, NOMINAL) for kp in kps]
     jobs.append((gait, robot, 60, 200.0, NOMINAL))
     t0 = time.perf_counter()
-    res = executor.map(_check_one, jobs)
+    res = executor.map(check_function(evaluator, feasibility=False), jobs)
     held_res, kp_res, long = res[:robots], res[robots:robots + len(kps)], res[-1]
     speeds = np.array([real_speed(r) for r in held_res])
     kp_speeds = np.array([real_speed(r) for r in kp_res])
@@ -108,6 +108,8 @@ def main() -> None:
     ap.add_argument("--robots", type=int, default=32)
     ap.add_argument("--cycles", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--evaluator", choices=EVALUATORS, default="fast",
+                    help="physics evaluator (the same runs either way: test_fast_physics)")
     ap.add_argument("--write", action="store_true", help="write docs/RESULTS.md")
     args = ap.parse_args()
     robot = load_robot()
@@ -118,7 +120,7 @@ def main() -> None:
     with make_executor(None, args.workers) as ex:
         for name, path in named:
             gait = load_gait(Path(path), robot)
-            rows.append(measure(name, gait, robot, args.robots, args.cycles, ex))
+            rows.append(measure(name, gait, robot, args.robots, args.cycles, ex, args.evaluator))
             r = rows[-1]
             print(f"{name}: success {r['success']:.0%}, median {r['median']:.4f}, kp spread "
                   f"±{r['kp_spread']:.0%}, 60-cycle yaw {r['long_yaw']:+.1f}° "
