@@ -18,8 +18,9 @@ import numpy as np
 
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
-from firmware_tools.physics.check import PhysicsResult, _check_one
+from firmware_tools.physics.check import PhysicsResult, check_function
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set, tiny_set
+from firmware_tools.runtime.store import motion_sha256
 
 QUANTILES = (0.1, 0.2, 0.5, 0.9)
 
@@ -53,6 +54,7 @@ class RobustnessReport:
     event: str
     cycles: int
     seed: int
+    motion_sha256: str | None = None
     runs: dict[str, list[tuple[str, PhysicsResult]]] = field(default_factory=dict)
 
     def block(self, name: str) -> dict[str, Any]:
@@ -79,6 +81,8 @@ class RobustnessReport:
     def to_dict(self) -> dict[str, Any]:
         """What ``--json`` prints and what a gait file stores under evaluation.robustness."""
         out: dict[str, Any] = {"cycles": self.cycles, "seed": self.seed}
+        if self.motion_sha256 is not None:
+            out["motion_sha256"] = self.motion_sha256
         for name in self.runs:
             out[name] = self.block(name)
         if "long" in self.runs and self.runs["long"]:
@@ -120,9 +124,12 @@ def _finite(v: float) -> float | None:
 def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, random: int = 32,
                seed: int = 1, tiny: int = 8, long_cycles: int = 60, rate: float = 200.0,
                executor: Any = None,
-               progress: Callable[[int, int], None] | None = None) -> RobustnessReport:
+               progress: Callable[[int, int], None] | None = None,
+               evaluator: str = "fast") -> RobustnessReport:
     """The whole report for ``gait``; ``executor`` (``map``) spreads the runs; ``progress``
-    is called with (runs done, runs in all)."""
+    is called with (runs done, runs in all); ``evaluator``: ``fast`` (physics/fast.py) or
+    ``runtime`` (the reference, the Python runtime on a PhysicsBus: the same figures)."""
+    check_one = check_function(evaluator)
     sets: dict[str, list[Perturbation]] = {"fixed": fixed_set()}
     if random:
         sets["random"] = random_set(robot, random, seed)
@@ -132,14 +139,14 @@ def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, rando
                                                  for p in ps]
     if long_cycles:
         jobs.append(("long", NOMINAL, long_cycles))
-    report = RobustnessReport(gait.name, gait.event, cycles, seed)
+    report = RobustnessReport(gait.name, gait.event, cycles, seed, motion_sha256(gait))
     done = 0
     step = 8
     for i in range(0, len(jobs), step):
         chunk = jobs[i:i + step]
         args = [(gait, robot, c, rate, p) for _, p, c in chunk]
-        results = executor.map(_check_one, args) if executor is not None else \
-            [_check_one(a) for a in args]
+        results = executor.map(check_one, args) if executor is not None else \
+            [check_one(a) for a in args]
         for (name, p, _), r in zip(chunk, results, strict=True):
             report.runs.setdefault(name, []).append((p.label, r))
         done += len(chunk)
