@@ -35,6 +35,7 @@ from firmware_tools.io.errors import UserError
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import start_bounds
 from firmware_tools.runtime.settings import RuntimeSettings
+from firmware_tools.runtime.stop import safe_stop
 from firmware_tools.runtime.summary import EXIT_FAULT, EXIT_OK, EXIT_UNACKED
 from firmware_tools.servos.base import CycleResult, Servos, read_answering
 
@@ -330,42 +331,18 @@ class Jog:
             n += 1
 
     def safe_stop(self) -> tuple[int, ...]:
-        """The runtime's safe stop: damping (kp = 0, damping_kd) on the jogged servo for
-        ``damping_time``, then exit motor mode on all 12, the unacknowledged ones told again
-        until ``exit_deadline`` (send errors are one more retry); returns those still
-        silent."""
-        kd = self.robot.actuator.damping_kd
+        """The runtime's safe stop (:func:`~firmware_tools.runtime.stop.safe_stop`):
+        damping (kp = 0, damping_kd) on the jogged servo only for ``damping_time``, then
+        exit motor mode on all 12, the unacknowledged ones told again until
+        ``exit_deadline``; returns those still silent."""
         hold = self._to_raw(self.fb) if math.isfinite(self.fb) else float(self.raw0[self.k])
         pos = self.raw0.copy()
         pos[self.k] = hold
         kds = np.zeros(12)
-        kds[self.k] = kd
-        deadline = self.clock()
-        for _ in range(self.s.ticks(self.s.damping_time)):
-            try:
-                self.bus.send(pos, 0.0, 0.0, kds, 0.0)
-                if self.realtime:
-                    self.bus.collect(time.perf_counter() + self.period)
-                else:
-                    self.bus.collect()
-            except Exception:  # noqa: BLE001, S110 - keep damping whatever the bus says
-                pass
-            deadline += self.period
-            while self.realtime and (left := deadline - self.clock()) > 0:
-                time.sleep(min(left, 0.002))
-        pending = list(range(12))
-        end = self.clock() + self.s.exit_deadline
-        for attempt in range(100_000):
-            try:
-                res = self.bus.exit_motor_mode(pending)
-                pending = [j for j in pending if j in res.missing]
-            except Exception:  # noqa: BLE001, S110 - retried until the deadline
-                pass
-            if not pending or (self.clock() >= end and attempt >= 2):
-                break
-            if self.realtime:
-                time.sleep(self.s.exit_retry)
-        return tuple(pending)
+        kds[self.k] = self.robot.actuator.damping_kd
+        result = safe_stop(self.bus, self.s, pos, kds, self.clock, self.realtime,
+                           window=self.period, listen=False)
+        return tuple(result.unacknowledged)
 
     def run(self, by: float | None = None, to: float | None = None) -> JogResult:
         """Plan (refusals raise :class:`UserError`, nothing moved), move, hold, release."""

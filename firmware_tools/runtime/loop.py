@@ -61,6 +61,7 @@ from firmware_tools.runtime.plausibility import (
     start_bounds,
 )
 from firmware_tools.runtime.settings import RuntimeSettings
+from firmware_tools.runtime.stop import StopResult, safe_stop
 from firmware_tools.runtime.summary import (
     EXIT_FAULT,
     EXIT_OK,
@@ -530,7 +531,8 @@ class Runtime:
 
     # ------------------------------------------------------------- stopping
     def _safe_stop(self, reason: str, in_motor_mode: bool) -> None:
-        """Damping (kp = 0, small kd) for a moment, then exit motor mode on every servo."""
+        """Damping (kp = 0, small kd) for a moment, then exit motor mode on every servo
+        (:func:`~firmware_tools.runtime.stop.safe_stop`, the one ``servos jog`` ends in)."""
         summ = self.summary
         summ.faults.append(reason)
         summ.stop = f"safe stop: {reason}"
@@ -539,25 +541,23 @@ class Runtime:
         if self._unrecorded is not None:
             self._motion(self._unrecorded, self._fb, "fault")
             self._unrecorded = None
-        try:
-            if in_motor_mode:
-                n = max(1, int(self.s.damping_time * self.s.rate))
-                deadline = self.clock()
-                held = self._fb.copy()
-                hold = self.cal.to_raw(held).reshape(12)
-                self._event(self.clock() - self._t0, f"damping: kp 0, kd {self.damping_kd:g} "
-                            f"for {n} ticks, then exit motor mode")
-                for _ in range(n):
-                    try:
-                        res = self.bus.cycle(hold, 0.0, 0.0, self.damping_kd, 0.0)
-                    except Exception:  # noqa: BLE001 - keep damping whatever the bus says
-                        res = None
-                    self._motion(held, self._model_feedback(res), "damping")
-                    deadline += self.period
-                    while self.realtime and (left := deadline - self.clock()) > 0:
-                        time.sleep(min(left, 0.002))
-        finally:
-            self._exit_motor_mode()
+        if in_motor_mode:
+            held = self._fb.copy()
+            self._stop(self.cal.to_raw(held).reshape(12), held)
+        else:
+            self._stop(None, None)
+
+    def _stop(self, hold: np.ndarray | None, held: np.ndarray | None) -> None:
+        """The safe stop on the bus (damping at ``hold`` unless None, then the exits),
+        recorded, and what it left judged into the summary."""
+        def on_reply(res: CycleResult | None, phase: str) -> None:
+            self._motion(held if phase == "damping" else None, self._model_feedback(res),
+                         phase)
+
+        result = safe_stop(self.bus, self.s, hold, self.damping_kd, self.clock,
+                           self.realtime, on_reply=on_reply,
+                           say=lambda text: self._event(self.clock() - self._t0, text))
+        self._judge_stop(result)
 
     def _model_feedback(self, res: CycleResult | None) -> np.ndarray | None:
         """Model angles (4, 3) of a reply set (NaN where none), for the recording."""
@@ -569,45 +569,16 @@ class Runtime:
             return None
 
     def _exit_motor_mode(self) -> None:
-        """Exit motor mode on every servo: the ones that did not acknowledge are told again
-        until ``exit_deadline`` (a send error is one more retry, never a traceback); the
-        ones still silent then are named, and the exit code says so (5). Then listen
-        ``quiet_time`` for late replies (see the module docstring)."""
+        """Exit motor mode on every servo, no damping (the end of a controlled stop)."""
+        self._stop(None, None)
+
+    def _judge_stop(self, result: StopResult) -> None:
+        """What the stop left, into the summary: the servos still silent at
+        ``exit_deadline`` are named and the exit code says so (5); servos that kept
+        replying ``quiet_time`` after the last command were late all along (a fault;
+        see the module docstring)."""
         s, summ = self.s, self.summary
-        pending = list(range(12))
-        tries = np.zeros(12, dtype=int)
-        strays = getattr(self.bus, "stray", None)
-        strays0 = None if strays is None else np.array(strays, dtype=int)
-        deadline = self.clock() + s.exit_deadline
-        error: str | None = None
-        self._event(self.clock() - self._t0, "exit motor mode on all 12 servos (retried for "
-                    f"up to {s.exit_deadline:g} s)")
-        for attempt in range(100_000):  # bounded even on a clock that does not move
-            tries[pending] += 1
-            try:
-                res = self.bus.exit_motor_mode(pending)
-                pending = [j for j in pending if j in res.missing]
-                self._motion(None, self._model_feedback(res), "exit")
-            except Exception as exc:  # noqa: BLE001 - retried until the deadline
-                error = f"{type(exc).__name__}: {exc}"
-            if not pending or (self.clock() >= deadline and attempt >= 2):
-                break
-            if self.realtime:
-                time.sleep(s.exit_retry)
-        late: list[int] = []
-        listen = getattr(self.bus, "listen", None)
-        if listen is not None and strays0 is not None:
-            try:
-                extra = np.asarray(listen(s.quiet_time), dtype=int) - strays0
-                # A retried exit's first ack may come late; beyond that, replies heard
-                # with nothing sent were answers to commands long gone: a late servo. A
-                # servo 20 ms late at 200 Hz has 4 replies in flight; a host that stalled
-                # the emulated servos' threads can leave 2 late, so 3 is the bar.
-                extra = extra - np.maximum(tries - 1, 0)
-                late = [int(j) for j in np.flatnonzero(extra >= 3)]
-            except Exception as exc:  # noqa: BLE001 - the exits went out; report it
-                error = error or f"{type(exc).__name__}: {exc}"
-        last = getattr(self.bus, "last_send_error", None) or error
+        pending, late, last = result.unacknowledged, result.late, result.error
         t = self.clock() - self._t0
         if late:
             msg = (f"late replies from {self.bus.describe_missing(late)}: replies kept "
