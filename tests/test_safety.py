@@ -374,3 +374,81 @@ def test_a_prompt_servo_with_lost_replies_is_not_called_late(robot, trot_sprint)
     assert summary.exit_code == EXIT_OK, summary.faults
     # lost replies are judged as such (a warning above 1 %), never called late
     assert summary.missed_replies > 0 and not any("late" in w for w in summary.warnings)
+
+
+# ---------------------------------------------------------------- the one safe stop
+
+
+def _sim_servos(robot, rate=200.0):
+    mounting = random_mounting(np.random.default_rng(5), robot)
+    clock = SimClock()
+    bus = SimServos(robot.servo_map, mounting, FOLDED, 1.0 / rate, clock,
+                    watchdog=robot.actuator.watchdog)
+    return bus, clock
+
+
+def test_safe_stop_damps_the_held_servos_then_exits_all_12(robot):
+    from firmware_tools.runtime.stop import safe_stop
+
+    bus, clock = _sim_servos(robot)
+    bus.enter_motor_mode()
+    sent = []
+    bus.send = (lambda orig: lambda *a, **k: (sent.append(np.asarray(a[3])), orig(*a, **k))
+                )(bus.send)
+    kd = np.zeros(12)
+    kd[4] = 0.7
+    said = []
+    settings = RuntimeSettings(rate=200.0)
+    res = safe_stop(bus, settings, np.zeros(12), kd, clock, realtime=False, say=said.append)
+    assert len(sent) == settings.ticks(settings.damping_time) == 60
+    assert all(np.array_equal(k, kd) for k in sent)  # kd only where asked, kp 0
+    assert all_exited(bus) and res.unacknowledged == [] and res.late == []
+    assert said[0].startswith("damping: kp 0, kd 0.7 for 60 ticks")
+    assert said[1].startswith("exit motor mode on all 12 servos")
+
+
+def test_safe_stop_without_hold_only_exits_and_names_the_silent(robot):
+    from firmware_tools.runtime.stop import safe_stop
+
+    bus, clock = _sim_servos(robot)
+    bus.enter_motor_mode()
+    bus.inject(7, "dead")
+    n_sent = bus.counters.sent
+    res = safe_stop(bus, RuntimeSettings(), None, 0.0, clock, realtime=False)
+    assert res.unacknowledged == [7]
+    assert res.tries[7] >= 3 and res.tries[0] == 1  # retried until the deadline, bounded
+    assert clock() >= RuntimeSettings().exit_deadline
+    assert bus.counters.sent - n_sent == 11 + res.tries[7]  # exits only, no commands
+
+
+def test_servos_without_reply_accounting_skip_the_late_check(robot):
+    """The interface's defaults: no stray count, listen hears nothing, no send error
+    kept; the stop then judges acknowledgements only."""
+    from firmware_tools.runtime.stop import safe_stop
+    from hil.ideal import IdealServos
+
+    servos = IdealServos(robot, 200.0)
+    assert servos.stray is None and servos.listen(0.05) is None
+    assert servos.last_send_error is None
+    res = safe_stop(servos, RuntimeSettings(), np.zeros(12), 0.5, servos.clock,
+                    realtime=False)
+    assert res.late == [] and res.unacknowledged == [] and res.error is None
+    assert servos.last_frames() == ["exit"] * 12
+
+
+def test_safe_stop_calls_a_servo_still_replying_after_the_exits_late(robot):
+    from firmware_tools.runtime.stop import safe_stop
+
+    bus, clock = _sim_servos(robot)
+    real_listen = bus.listen
+
+    def listen(duration):
+        heard = real_listen(duration)
+        heard[2] += 3  # three replies with nothing sent: answers to commands long gone
+        return heard
+
+    bus.listen = listen
+    res = safe_stop(bus, RuntimeSettings(), None, 0.0, clock, realtime=False)
+    assert res.late == [2]
+    assert safe_stop(bus, RuntimeSettings(), None, 0.0, clock, realtime=False,
+                     listen=False).late == []

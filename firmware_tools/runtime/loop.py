@@ -561,7 +561,7 @@ class Runtime:
 
     def _model_feedback(self, res: CycleResult | None) -> np.ndarray | None:
         """Model angles (4, 3) of a reply set (NaN where none), for the recording."""
-        if res is None or getattr(res, "position", None) is None:
+        if res is None or res.position is None:
             return None
         try:
             return self.cal.to_model(np.asarray(res.position, dtype=float).reshape(4, 3))

@@ -71,7 +71,7 @@ def exit_motor_mode(servos: Servos, settings: RuntimeSettings,
     s = settings
     out = StopResult()
     pending = list(range(12))
-    strays = getattr(servos, "stray", None)
+    strays = servos.stray
     strays0 = None if strays is None else np.array(strays, dtype=int)
     end = clock() + s.exit_deadline
     for attempt in range(100_000):
@@ -90,8 +90,7 @@ def exit_motor_mode(servos: Servos, settings: RuntimeSettings,
     out.unacknowledged = pending
     if listen and strays0 is not None:
         try:
-            listener = getattr(servos, "listen", None)
-            heard = None if listener is None else listener(s.quiet_time)
+            heard = servos.listen(s.quiet_time)
             if heard is not None:
                 extra = np.asarray(heard, dtype=int) - strays0
                 # A retried exit's first ack may come late; beyond that, replies heard
@@ -102,7 +101,7 @@ def exit_motor_mode(servos: Servos, settings: RuntimeSettings,
                 out.late = [int(j) for j in np.flatnonzero(extra >= 3)]
         except Exception as exc:  # noqa: BLE001 - the exits went out; report it
             out.error = out.error or f"{type(exc).__name__}: {exc}"
-    out.error = getattr(servos, "last_send_error", None) or out.error
+    out.error = servos.last_send_error or out.error
     return out
 
 

@@ -57,6 +57,13 @@ class Servos(ABC):
     always send then collect); mode changes; and the rates the transport can carry."""
 
     map: ServoMap
+    #: Per-joint count of replies that came outside their cycle (late or duplicate), on a
+    #: transport that can tell; None where it cannot (the safe stop then skips the
+    #: late-reply check).
+    stray: np.ndarray | None = None
+    #: The last error a frame send raised, on a transport that keeps it (for the summary
+    #: of an exit that was not acknowledged).
+    last_send_error: str | None = None
 
     @abstractmethod
     def send(self, position: Iterable[float], velocity: Iterable[float] | float = 0.0,
@@ -92,6 +99,12 @@ class Servos(ABC):
         """Names of the fault bits a servo reported (none by default); ``joint``: whose, on
         a transport whose joints speak different protocols (their bits differ)."""
         return []
+
+    def listen(self, duration: float) -> np.ndarray | None:
+        """Take in replies for ``duration`` s with nothing sent and return :attr:`stray`
+        (after the exits, a servo still answering was answering late all along). By
+        default the transport cannot tell: None, at once."""
+        return None
 
     def describe_missing(self, missing: Iterable[int]) -> str:
         return ", ".join(self.map.describe(j) for j in missing)
