@@ -31,7 +31,7 @@ class ReportingServos(SimServos):
             res.faults[7] = 1 << 2
         return res
 
-    def describe_faults(self, faults):
+    def describe_faults(self, faults, joint=None):
         return ["over-temperature"] if faults & (1 << 2) else []
 
 

@@ -143,7 +143,7 @@ def test_a_fault_the_servo_reports_is_the_safe_stop(robot):
         return res
 
     servos.collect = with_fault
-    servos.describe_faults = lambda bits: ["over-temperature"] if bits else []
+    servos.describe_faults = lambda bits, joint=None: ["over-temperature"] if bits else []
     res = jog.run(by=0.3)
     assert res.code == EXIT_FAULT
     assert res.message.startswith("FL q2 (id 2 on can0) reports over-temperature; safe stop")

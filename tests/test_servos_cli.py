@@ -210,3 +210,18 @@ def test_zero_asks_on_a_terminal(monkeypatch, capsys, tmp_path, truth_file):
     assert not log.exists()
     assert main(["servos", "zero", "FL.q2", *virtual(truth_file, "--can-log", str(log))]) == 0
     assert [sid for sid, kind in trace_frames(log) if kind == "zero"] == [2]
+
+
+def test_json_on_a_mixed_robot_gives_each_joints_protocol():
+    from firmware_tools.io.paths import packaged
+
+    res = cli("servos", "--bus", "virtual", "--robot", str(packaged("robot-mixed.yaml")),
+              "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    # can0 (FL, FR) speaks MIT, can1 (RL, RR) CyberGear: each joint says which
+    assert [j["protocol"] for j in out["joints"]] == ["mit"] * 6 + ["cybergear"] * 6
+    assert out["protocols"] == ["mit", "cybergear"] and out["protocol"] == "mit"
+    temps = [j["temperature"] for j in out["joints"]]
+    assert temps[:6] == [None] * 6 and all(t is not None for t in temps[6:])
+    assert all(j["faults"] == [] for j in out["joints"])

@@ -133,3 +133,27 @@ def test_overrun_streak():
     sup.overrun(True)
     with pytest.raises(SafetyFault, match=r"^3 overruns in a row at 500 Hz$"):
         sup.overrun(True)
+
+
+def test_servo_health_names_a_fault_in_the_reporting_joints_protocol():
+    """On the mixed robot the same bits mean "not calibrated" to a CyberGear servo and
+    nothing to an MIT one: the health check asks for the names of the joint that
+    reported them."""
+    import yaml
+
+    from firmware_tools.io.paths import packaged
+    from firmware_tools.model.robot import robot_from_dict
+    from firmware_tools.runtime.supervisor import ServoHealth
+    from firmware_tools.servos import cybergear as cg
+    from firmware_tools.servos.canbus import ServoBus
+
+    path = packaged("robot-mixed.yaml")
+    robot = robot_from_dict(yaml.safe_load(path.read_text()), path)
+    bus = ServoBus(robot.servo_map, robot.actuator, {})
+    health = ServoHealth(bus.map.describe, bus.describe_faults, 80.0)
+    for joint, names in ((7, "not calibrated"), (0, f"fault bits 0x{cg.UNCALIBRATED:x}")):
+        faults = np.zeros(12, dtype=np.int64)
+        faults[joint] = cg.UNCALIBRATED
+        with pytest.raises(SafetyFault) as err:
+            health.check(None, faults, lambda w: None)
+        assert str(err.value) == f"servo {robot.servo_map.describe(joint)} reports {names}"

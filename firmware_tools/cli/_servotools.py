@@ -232,7 +232,7 @@ class Jog:
     def _faults(self, res: CycleResult) -> str:
         if res.faults is None or not int(res.faults[self.k]):
             return ""
-        return ", ".join(self.bus.describe_faults(int(res.faults[self.k]))) or \
+        return ", ".join(self.bus.describe_faults(int(res.faults[self.k]), joint=self.k)) or \
             f"fault bits {int(res.faults[self.k]):#x}"
 
     def _check_signals(self, moving: bool) -> bool:

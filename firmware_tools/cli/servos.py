@@ -151,7 +151,9 @@ def _snapshot(s: BusSession, robot: RobotDescription, cal: Calibration | None,
             "replied": k not in res.missing, "raw": _num(res.position[k]),
             "model": _num(model[k]), "velocity": _num(res.velocity[k]),
             "torque": _num(res.torque[k]), "temperature": _num(temp[k]),
-            "faults": s.bus.describe_faults(int(faults[k])) if k not in res.missing else [],
+            "protocol": robot.servo_map.protocol_of(k),
+            "faults": (s.bus.describe_faults(int(faults[k]), joint=k) if k not in res.missing
+                       else []),
         })
     loads = [{"channel": ld.channel, "servos": ld.servos, "bits_per_cycle": ld.bits_per_cycle,
               "load": ld.load_at(rate), "max_rate": ld.max_rate,
@@ -159,7 +161,10 @@ def _snapshot(s: BusSession, robot: RobotDescription, cal: Calibration | None,
     c = s.bus.counters
     counters = {"sent": c.sent, "received": c.received, "unknown": c.unknown,
                 "malformed": c.malformed, "stale": c.stale}
+    # "protocol": servos.protocol (the default); on a mixed robot each joint says its own
+    # (joints[k]["protocol"]) and "protocols" lists them all.
     return {"robot": robot.name, "protocol": robot.servo_map.protocol,
+            "protocols": list(robot.servo_map.protocols),
             "calibration": str(cal.source) if cal is not None else None,
             "rate": rate, "joints": joints, "channels": loads,
             "frames": counters, "missing": [j["joint"] for j in joints if not j["replied"]],

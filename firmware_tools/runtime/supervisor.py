@@ -137,8 +137,10 @@ class ServoHealth:
     fault ends the run in the safe stop; a winding temperature above ``warn_temperature``
     is a warning (once per servo). Tracks the hottest servo for the live line."""
 
-    def __init__(self, describe: Callable[[int], str], describe_faults: Callable[[int], list[str]],
-                 warn_temperature: float) -> None:
+    def __init__(self, describe: Callable[[int], str],
+                 describe_faults: Callable[..., list[str]], warn_temperature: float) -> None:
+        """``describe_faults(bits, joint=j)``: the names of joint ``j``'s fault bits (on a
+        mixed robot the same bits mean different things in each protocol)."""
         self.describe = describe
         self.describe_faults = describe_faults
         self.warn_temperature = warn_temperature
@@ -149,7 +151,8 @@ class ServoHealth:
               warn: Callable[[str], None]) -> None:
         if faults is not None and np.any(faults):
             j = int(np.flatnonzero(faults)[0])
-            names = self.describe_faults(int(faults[j])) or [f"fault bits 0x{int(faults[j]):x}"]
+            names = (self.describe_faults(int(faults[j]), joint=j)
+                     or [f"fault bits 0x{int(faults[j]):x}"])
             raise SafetyFault(f"servo {self.describe(j)} reports {', '.join(names)}")
         if temperature is None or not np.any(np.isfinite(temperature)):
             return
