@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
@@ -109,3 +110,12 @@ def test_demo_runs_the_whole_chain(tmp_path):
                  "store/sprint.yaml", "store/rotation.yaml", "sprint.rrd", "sprint.log",
                  "rotation.rrd", "rotation.log"):
         assert (out / name).stat().st_size > 0, name
+    assert f"firmware-tools replay {out / 'sprint.rrd'} " in text  # the real --out
+
+
+def test_demo_replay_hint_names_the_real_out_folder(tmp_path):
+    from firmware_tools.cli.demo import replay_hint
+
+    assert "replay out/demo/sprint.rrd " in replay_hint(Path("out/demo"))
+    assert f"replay {tmp_path}/runs/sprint.rrd " in replay_hint(tmp_path / "runs")
+    assert "replay 'my runs/sprint.rrd' " in replay_hint(Path("my runs"))  # pasteable

@@ -9,6 +9,7 @@ a rerun log and a CAN trace; say where everything went and how to replay it.
 from __future__ import annotations
 
 import argparse
+import shlex
 import time
 from pathlib import Path
 
@@ -53,6 +54,14 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def _section(title: str) -> None:
     print(f"\n== {title}")
+
+
+def replay_hint(out: Path) -> str:
+    """The closing hint: the command that replays the sprint run just written under
+    ``out`` (the real ``--out``, quoted for a shell), so it can be pasted as it is."""
+    rrd = shlex.quote(str(out / "sprint.rrd"))
+    return (f"replay a run:   .venv/bin/firmware-tools replay {rrd}   "
+            "(--web for the web viewer, --summary for text)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -142,7 +151,6 @@ def run(args: argparse.Namespace) -> int:
     for p in sorted(out.rglob("*")):
         if p.is_file():
             print(f"  {p}  ({p.stat().st_size:,} bytes)")
-    print("replay a run:   .venv/bin/firmware-tools replay out/demo/sprint.rrd   "
-          "(--web for the web viewer, --summary for text)")
+    print(replay_hint(out))
     print(f"demo done in {time.perf_counter() - t0:.1f} s")
     return code
