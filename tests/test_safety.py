@@ -452,3 +452,24 @@ def test_safe_stop_calls_a_servo_still_replying_after_the_exits_late(robot):
     assert res.late == [2]
     assert safe_stop(bus, RuntimeSettings(), None, 0.0, clock, realtime=False,
                      listen=False).late == []
+
+
+def test_a_ctrl_c_in_the_damping_still_exits_all_12_and_reports(robot):
+    from firmware_tools.runtime.stop import safe_stop
+
+    bus, clock = _sim_servos(robot)
+    bus.enter_motor_mode()
+    sends = {"n": 0}
+
+    def interrupt_once(b):
+        sends["n"] += 1
+        if sends["n"] == 5:
+            raise KeyboardInterrupt
+
+    bus.on_send = interrupt_once
+    got = []
+    with pytest.raises(KeyboardInterrupt):
+        safe_stop(bus, RuntimeSettings(), np.zeros(12), 0.5, clock, realtime=False,
+                  on_result=got.append)
+    assert all_exited(bus)
+    assert len(got) == 1 and got[0].unacknowledged == []

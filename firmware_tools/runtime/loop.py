@@ -554,10 +554,9 @@ class Runtime:
             self._motion(held if phase == "damping" else None, self._model_feedback(res),
                          phase)
 
-        result = safe_stop(self.bus, self.s, hold, self.damping_kd, self.clock,
-                           self.realtime, on_reply=on_reply,
-                           say=lambda text: self._event(self.clock() - self._t0, text))
-        self._judge_stop(result)
+        safe_stop(self.bus, self.s, hold, self.damping_kd, self.clock, self.realtime,
+                  on_reply=on_reply, say=lambda text: self._event(self.clock() - self._t0, text),
+                  on_result=self._judge_stop)
 
     def _model_feedback(self, res: CycleResult | None) -> np.ndarray | None:
         """Model angles (4, 3) of a reply set (NaN where none), for the recording."""

@@ -109,11 +109,14 @@ def safe_stop(servos: Servos, settings: RuntimeSettings, hold: np.ndarray | None
               kd: np.ndarray | float, clock: Callable[[], float] = time.perf_counter,
               realtime: bool = True, window: float | None = None, listen: bool = True,
               on_reply: OnReply | None = None,
-              say: Callable[[str], None] | None = None) -> StopResult:
+              say: Callable[[str], None] | None = None,
+              on_result: Callable[[StopResult], None] | None = None) -> StopResult:
     """The safe stop: :func:`damp` at ``hold`` for ``damping_time`` (skipped when
     ``hold`` is None: nothing is in motor mode), then :func:`exit_motor_mode`, which
-    runs whatever happened in the damping. ``say`` hears what is about to happen (the
-    runtime's events)."""
+    runs whatever happened in the damping (a Ctrl-C in it included). ``say`` hears what
+    is about to happen (the runtime's events); ``on_result`` gets the result even when
+    an interrupt in the damping then goes on up (so the summary still names the servos
+    not told)."""
     try:
         if hold is not None:
             n = settings.ticks(settings.damping_time)
@@ -126,4 +129,6 @@ def safe_stop(servos: Servos, settings: RuntimeSettings, hold: np.ndarray | None
             say(f"exit motor mode on all 12 servos (retried for up to "
                 f"{settings.exit_deadline:g} s)")
         result = exit_motor_mode(servos, settings, clock, realtime, listen, on_reply)
+        if on_result is not None:
+            on_result(result)
     return result
