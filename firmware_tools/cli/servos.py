@@ -168,7 +168,9 @@ def _snapshot(s: BusSession, robot: RobotDescription, cal: Calibration | None,
             "calibration": str(cal.source) if cal is not None else None,
             "rate": rate, "joints": joints, "channels": loads,
             "frames": counters, "missing": [j["joint"] for j in joints if not j["replied"]],
-            "_missing": list(res.missing)}
+            "_missing": list(res.missing),
+            # the bus's own words: the joints, and for servos never heard from what to check
+            "_missing_text": s.bus.describe_missing(res.missing) if res.missing else ""}
 
 
 def _show(snap: dict, args: argparse.Namespace, robot: RobotDescription,
@@ -183,8 +185,7 @@ def _show(snap: dict, args: argparse.Namespace, robot: RobotDescription,
               f"{ld['max_rate']:.0f} Hz) {'ok' if ld['ok'] else 'TOO SLOW'}")
     print("frames: " + ", ".join(f"{v} {k}" for k, v in snap["frames"].items()))
     if snap["missing"]:
-        desc = ", ".join(robot.servo_map.describe(k) for k in snap["_missing"])
-        print(f"no reply from: {desc}")
+        print(f"no reply from: {snap['_missing_text']}")
     sys.stdout.flush()
 
 
