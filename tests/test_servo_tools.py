@@ -70,7 +70,8 @@ def test_a_jog_moves_one_joint_at_the_safe_speed_and_gain_and_releases_it(robot)
     assert np.all(kp[moving, FL_Q2] == 0.25 * robot.actuator.run_kp)
     q = model_q2(servos, truth)
     assert np.max(np.abs(np.diff(q))) <= 0.1 * robot.v_m / RATE * (1 + 1e-9)
-    assert int(moving.sum()) == math.ceil(0.05 / (0.6 / RATE))  # 17 ticks of 3 mrad
+    step = 0.1 * robot.v_m / RATE  # 1.5 mrad a tick at v_m 3
+    assert int(moving.sum()) == math.ceil(0.05 / step)  # 34 ticks
     assert_safe_stop(servos, robot)
     assert "arrived at 0.6500 rad" in said[1] and "released" in res.message
 
@@ -105,7 +106,8 @@ def test_ctrl_c_during_the_move_is_the_safe_stop(robot):
     assert res.code == EXIT_INTERRUPTED
     assert res.message.startswith("Ctrl-C during the move; safe stop: FL q2 (id 2 on can0): "
                                   "released")
-    assert res.final == pytest.approx(0.6 + 5 * 0.6 / RATE, abs=1e-9)  # stopped where it was
+    # stopped where it was: 5 ticks at the default speed, 0.1 v_m
+    assert res.final == pytest.approx(0.6 + 5 * 0.1 * robot.v_m / RATE, abs=1e-9)
     assert_safe_stop(servos, robot)
     damping = [c for c in servos.commands if c.kd[FL_Q2] == robot.actuator.damping_kd]
     assert len(damping) == round(0.3 * RATE)  # the runtime's damping_time
@@ -116,8 +118,9 @@ def test_a_stuck_servo_did_not_arrive(robot):
     servos.inject(FL_Q2, "stuck", at=6)
     res = jog.run(by=0.05)
     assert res.code == EXIT_FAULT
-    assert "FL q2 (id 2 on can0) did not arrive: at 0.6150 rad, target 0.6500 rad, error " \
-        "0.0350 rad above the tolerance 0.03 rad" in res.message
+    at = 0.6 + 5 * 0.1 * robot.v_m / RATE  # stuck after 5 ticks at the default speed
+    assert f"FL q2 (id 2 on can0) did not arrive: at {at:.4f} rad, target 0.6500 rad, " \
+        f"error {0.65 - at:.4f} rad above the tolerance 0.03 rad" in res.message
     assert_safe_stop(servos, robot)
 
 
@@ -175,14 +178,16 @@ def test_a_target_outside_the_limits_is_refused_before_anything_moves(robot, kw,
 
 
 def test_options_are_bounded(robot):
-    with pytest.raises(UserError, match=r"--speed .* at most 0\.5·v_m = 3 rad/s"):
+    with pytest.raises(UserError, match=rf"--speed .* at most 0\.5·v_m = {0.5 * robot.v_m:g} "
+                       r"rad/s"):
         jog_options(robot, speed=4.0)
     with pytest.raises(UserError, match=r"--kp .* at most the gait's actuator\.run_kp 20"):
         jog_options(robot, kp=25.0)
     with pytest.raises(UserError, match="--kd must be within"):
         jog_options(robot, kd=9.0)
     o = jog_options(robot)
-    assert (o.speed, o.kp, o.kd, o.tol) == pytest.approx((0.6, 5.0, 0.5, 0.03), rel=1e-12)
+    assert (o.speed, o.kp, o.kd, o.tol) == pytest.approx((0.1 * robot.v_m, 5.0, 0.5, 0.03),
+                                                         rel=1e-12)
 
 
 def test_joint_names_and_ids(robot):
