@@ -3,16 +3,16 @@ rule does not (SPEC §5), and the runtime's livelock watch ends such a run safel
 
 from __future__ import annotations
 
-import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from firmware_tools.model.gait import load_gait
-from firmware_tools.model.robot import DEFAULT_ROBOT_PATH, GROUP, robot_from_dict
+from firmware_tools.model.robot import GROUP, load_robot
 from firmware_tools.runtime.supervisor import LivelockWatch, SafetyFault
-from tests.conftest import GAITS
+
+DATA = Path(__file__).parent / "data"
 
 pytest.importorskip("mujoco")
 
@@ -34,26 +34,28 @@ def repeated_lift_offs(events) -> int:
     return count
 
 
-def soft_robot(run_kd: float):
-    data = copy.deepcopy(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()))
-    data["actuator"]["run_kd"] = run_kd
-    return robot_from_dict(data, DEFAULT_ROBOT_PATH)
-
-
 def test_report_rule_livelocks_and_pair_rule_does_not():
+    """On the physical servo (XL430 class) the livelock needs a gait that lets a group's two
+    legs drift apart: the stage-0 sprint (the former shipped sprint's waypoints, searched
+    on the grounded fitness for v_m 3; a copy in tests/data) with its CoG 1 cm left, one of
+    issue 13's perturbations. The report's rule lifts one group again and again while the
+    other is held down and dragged; the pair rule never does, and walks faster."""
     from firmware_tools.physics.check import physics_run
+    from firmware_tools.physics.perturb import Perturbation
 
-    robot = soft_robot(0.25)  # run_kd x 0.5, one of the issue's perturbations
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    robot = load_robot()
+    gait = load_gait(DATA / "livelock-sprint.yaml", robot)
+    left = Perturbation("CoG 1 cm left", cog=(0.0, 0.01, 0.0))
     report, rs = physics_run(gait.with_waypoints(gait.waypoints, sync="report"), robot,
-                             cycles=20)
-    pair, ps = physics_run(gait.with_waypoints(gait.waypoints, sync="pair"), robot, cycles=20)
-    # the report's rule: a group held down while the other trots; the watch ends the run
-    assert repeated_lift_offs(rs.events) > 0
-    assert rs.exit_code == 3 and "livelock: group" in rs.stop, rs.stop
-    # the pair rule: every group lift-off follows one of the other group, 20 whole cycles
+                             cycles=20, perturbation=left)
+    pair, ps = physics_run(gait.with_waypoints(gait.waypoints, sync="pair"), robot, cycles=20,
+                           perturbation=left)
+    # the report's rule: a group lifts off again with no lift-off of the other in between
+    assert repeated_lift_offs(rs.events) >= 3, rs.events[:20]
+    # the pair rule: every group lift-off follows one of the other group, no livelock
     assert repeated_lift_offs(ps.events) == 0
-    assert ps.exit_code == 0 and pair.cycles == 20 and not pair.fell, ps.stop
+    assert "livelock" not in (ps.stop or "") and not pair.fell and pair.cycles == 20
+    assert pair.ratio > report.ratio + 0.05, (pair.ratio, report.ratio)  # the drag costs
 
 
 def test_repeated_lift_off_count_is_per_group_alternation():

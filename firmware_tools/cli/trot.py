@@ -34,7 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--event", choices=EVENT_NAMES, default="sprint")
     p.add_argument("--out", required=True, metavar="GAIT.yaml")
     add_robot_option(p)
-    p.add_argument("--stride", type=float, default=0.02, help="stance stroke length, m (0.02)")
+    p.add_argument("--stride", type=float, default=None,
+                   help="stance stroke length, m (the event's: sprint 0.018, rotation 0.02)")
     p.add_argument("--reach", type=float, default=0.08,
                    help="neutral foot distance from the hip in the leg frame, m (0.08)")
     p.add_argument("--height", type=float, default=0.12, help="body height over the feet, m")
@@ -49,9 +50,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from firmware_tools.io.errors import UserError
+    from firmware_tools.model.events import event_spec
 
     if args.stance < 1:
         raise UserError(f"--stance must be at least 1, got {args.stance}")
+    if args.stride is None:
+        args.stride = event_spec(args.event).trot_stride
     for name in ("stride", "reach", "height", "lift"):
         value = getattr(args, name)
         if not 0 <= value <= 1:  # also refuses nan and inf

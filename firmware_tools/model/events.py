@@ -23,6 +23,7 @@ class EventSpec:
     symmetry: str  # the symmetry a --symmetric search keeps (optimise.base)
     start_gait: str  # the packaged gait an optimisation starts from by default
     default_optimiser: str  # the better one at 10,000 evaluations (bench_optimisers)
+    trot_stride: float  # m: the starting trot's stance stroke (`trot`'s default)
 
     @property
     def rotation(self) -> bool:
@@ -30,10 +31,12 @@ class EventSpec:
 
 
 EVENTS: dict[str, EventSpec] = {
+    # The sprint trot's stroke is 18 mm: at v_m 3 a 20 mm stroke in 4 moves lets the stance
+    # feet slip 3.8 mm (over slip_tol) while a group waits for its pair; 18 mm, 0.24 mm.
     "sprint": EventSpec("sprint", TRAVEL_X, "m/s", "m", "distance", "mirror", "trot-sprint",
-                        "cmaes"),
+                        "cmaes", 0.018),
     "rotation": EventSpec("rotation", TRAVEL_YAW, "rad/s", "rad", "angle", "turn",
-                          "trot-rotation", "cmaes"),
+                          "trot-rotation", "cmaes", 0.02),
 }
 EVENT_NAMES: tuple[str, ...] = tuple(EVENTS)
 

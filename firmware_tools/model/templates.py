@@ -68,7 +68,7 @@ def trot_feet(
 def trot_gait(
     robot: RobotDescription,
     event: str = "sprint",
-    stride: float = 0.02,
+    stride: float | None = None,
     reach: float = 0.08,
     height: float = 0.12,
     lift: float = 0.02,
@@ -78,7 +78,10 @@ def trot_gait(
 ) -> GaitTable:
     """The hand-made trot for ``event``, as a validated gait table for ``robot``, for the
     lift-off rule ``sync`` (SPEC §5; the pair rule by default); its waypoints
-    are :func:`canonical` (rounded to 1e-12 rad) so regenerating it is reproducible."""
+    are :func:`canonical` (rounded to 1e-12 rad) so regenerating it is reproducible.
+    ``stride`` defaults to the event's (the registry's ``trot_stride``)."""
+    if stride is None:
+        stride = event_spec(event).trot_stride
     feet_wp, rp = trot_feet(robot, event, stride, reach, height, lift, n_stance)
     q = np.swapaxes(kinematics.ik_robot(np.swapaxes(feet_wp, 0, 1), robot), 0, 1)
     q = canonical(q)
