@@ -36,6 +36,7 @@ from firmware_tools.physics.check import EVALUATORS, check_function
 from firmware_tools.physics.perturb import NOMINAL, random_set
 from firmware_tools.physics.robustness import real_speed, succeeded
 
+MARKER = "<!-- the table above is written by benchmarks/results_robust.py -->"
 HELD_OUT_SEED = 7919  # never an optimisation seed
 BAR = 0.7
 
@@ -129,9 +130,12 @@ def main() -> None:
     print(text)
     if args.write:
         doc = REPO_ROOT / "docs" / "RESULTS.md"
+        keep = ""  # what follows the marker is written by hand: kept
+        if doc.exists() and MARKER in doc.read_text():
+            keep = doc.read_text().split(MARKER, 1)[1]
         doc.write_text("# Results: the shipped gaits on robots they never met\n\n"
                        "Made by `benchmarks/results_robust.py` (issue 13 item 5).\n\n"
-                       + text + "\n")
+                       + text + "\n\n" + MARKER + keep)
         print(f"wrote {doc}")
 
 
