@@ -57,19 +57,35 @@ gaits: $(STAMP)
 	$(VENV)/bin/firmware-tools trot --event sprint --out firmware_tools/data/trot-sprint.yaml
 	$(VENV)/bin/firmware-tools trot --event rotation --out firmware_tools/data/trot-rotation.yaml
 
-# Remake the shipped optimised gaits exactly as the README says: CMA-ES, symmetric, on the
-# physics fitness (the grounded score confirmed by MuJoCo), 6 cycles per candidate from the
-# trot, then 20 cycles from there (about 5 minutes per event on 2 cores). The gaits go into
-# the package data; their histories (CSV, Figure 7) stay in gaits/.
-SHIP = --fitness physics --symmetric --seed 0 --quiet
+# Remake the shipped optimised gaits as they were made for the physical servo (v_m 3), from
+# the former shipped gaits' waypoints re-recorded for this robot (gaits/stage0/E.yaml): a
+# grounded pass, then the physics fitness (symmetric, CMA-ES, seed 0) at 6 and at 20 cycles.
+# Each stage's command is in its gait file's provenance. About 15 minutes on 2 cores with
+# the fast evaluator. (Issue 13 item 5 still asks for them remade on the robust fitness.)
+OPT = $(VENV)/bin/firmware-tools optimise --symmetric --seed 0 --quiet
 shipped-gaits: $(STAMP)
-	@for e in sprint rotation; do \
-	  $(VENV)/bin/firmware-tools optimise --event $$e $(SHIP) --physics-cycles 6 --budget 3000 \
-	    --sigma0 0.005 --out gaits/stage1/$$e.yaml || exit 1; \
-	  $(VENV)/bin/firmware-tools optimise --event $$e $(SHIP) --physics-cycles 20 --budget 600 \
-	    --sigma0 0.003 --from gaits/stage1/$$e.yaml --out firmware_tools/data/$$e.yaml \
-	    --history gaits/$$e.history.csv --plot gaits/$$e.history.png || exit 1; \
-	done
+	$(OPT) --event rotation --fitness grounded --budget 5000 --sigma0 0.002 \
+	  --from gaits/stage0/rotation.yaml --out gaits/stage0/rotation-grounded.yaml
+	$(OPT) --event rotation --fitness physics --physics-cycles 6 --budget 150 --sigma0 0.003 \
+	  --from gaits/stage0/rotation-grounded.yaml --out gaits/stage1/rotation.yaml
+	$(OPT) --event rotation --fitness physics --physics-cycles 20 --budget 60 --sigma0 0.002 \
+	  --from gaits/stage1/rotation.yaml --out firmware_tools/data/rotation.yaml \
+	  --history gaits/rotation.history.csv --plot gaits/rotation.history.png
+	$(OPT) --event sprint --fitness grounded --budget 5000 --sigma0 0.002 \
+	  --from gaits/stage0/sprint.yaml --out gaits/stage0/sprint-grounded.yaml
+	$(OPT) --event sprint --fitness physics --physics-cycles 6 --budget 150 --sigma0 0.003 \
+	  --from gaits/stage0/sprint-grounded.yaml --out gaits/stage1/sprint.yaml
+	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 60 --sigma0 0.002 \
+	  --from gaits/stage1/sprint.yaml --out gaits/stage1/sprint-20.yaml
+	$(OPT) --event sprint --fitness physics --physics-cycles 6 --budget 1500 --sigma0 0.005 \
+	  --from gaits/stage1/sprint-20.yaml --out gaits/stage2/sprint.yaml
+	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.003 \
+	  --from gaits/stage2/sprint.yaml --out gaits/stage2/sprint-20.yaml
+	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.002 \
+	  --from gaits/stage2/sprint-20.yaml --out gaits/stage2/sprint-20b.yaml
+	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.002 \
+	  --from gaits/stage2/sprint-20b.yaml --out firmware_tools/data/sprint.yaml --name sprint \
+	  --history gaits/sprint.history.csv --plot gaits/sprint.history.png
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
