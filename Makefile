@@ -19,8 +19,10 @@ $(STAMP): pyproject.toml $(LOCK)
 	@$(PY) -c 'import sys; assert sys.version_info >= (3, 11), "firmware-tools needs Python >= 3.11"'
 	$(PY) -m pip install $(PIP) -r $(LOCK)
 	$(PY) -m pip install $(PIP) --no-deps -e .
-	@# compile the batched evaluator's kernels once (about 10 s), not in the first optimisation
+	@# compile the batched evaluator's and the fast physics' kernels once (about 10 s each),
+	@# not in the first optimisation
 	$(PY) -m firmware_tools.sim.batch
+	$(PY) -m firmware_tools.physics.fast
 	@touch $(STAMP)
 
 setup: $(STAMP)
