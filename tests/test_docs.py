@@ -119,3 +119,50 @@ def test_slug_follows_github():
         "6b-grounded-fitness-beyond-the-report"
     assert slug("6. Fitness (report §4)") == "6-fitness-report-4"
     assert slug("Hardware, calibration, runtime") == "hardware-calibration-runtime"
+
+
+def _architecture_tree() -> dict[str, set[str]]:
+    """The modules docs/ARCHITECTURE.md's layout tree names, per package folder: a line
+    ``      name/`` opens a package, ``        file.py`` under it names a module."""
+    tree: dict[str, set[str]] = {}
+    package = None
+    for line in (REPO_ROOT / "docs" / "ARCHITECTURE.md").read_text().splitlines():
+        m = re.match(r"^ {6}([a-z_]+)/\s", line + " ")
+        if m:
+            package = m.group(1)
+            tree.setdefault(package, set())
+            continue
+        m = re.match(r"^ {8}([a-z_]+\.py)\s", line + " ")
+        if m and package is not None:
+            tree[package].add(m.group(1))
+        elif re.match(r"^ {4}\S", line):
+            package = None
+    return tree
+
+
+def test_architecture_names_every_module_under_its_package():
+    """The layout in docs/ARCHITECTURE.md is the code's: every module of every package is
+    named under it (a new module without its line fails here), and no line names a module
+    that is gone. The CLI's are the subcommands: every ``cli/NAME.py`` is a COMMANDS key."""
+    from firmware_tools.cli import COMMANDS
+
+    tree = _architecture_tree()
+    pkg_root = REPO_ROOT / "firmware_tools"
+    missing, stale = [], []
+    for folder in sorted(p for p in pkg_root.iterdir() if (p / "__init__.py").exists()):
+        modules = {f.name for f in folder.glob("*.py") if f.name != "__init__.py"}
+        if folder.name == "cli":
+            missing += [f"cli/{m}" for m in modules
+                        if not m.startswith("_") and m[:-3] not in COMMANDS]
+            continue
+        named = tree.get(folder.name, set())
+        missing += [f"{folder.name}/{m}" for m in sorted(modules - named)]
+        stale += [f"{folder.name}/{m}" for m in sorted(named - modules)]
+    assert not missing, f"docs/ARCHITECTURE.md does not name: {missing}"
+    assert not stale, f"docs/ARCHITECTURE.md names modules that do not exist: {stale}"
+
+
+def test_the_architecture_check_sees_a_module_it_does_not_name():
+    tree = _architecture_tree()
+    assert "plant.py" in tree["physics"] and "stop.py" in tree["runtime"]
+    assert "nonexistent.py" not in tree["physics"]
