@@ -218,3 +218,20 @@ def test_threads_of_one_process_do_not_share_a_model(robot, gaits):
     serial = [fast_one(j).to_dict() for j in jobs]
     with ThreadPoolExecutor(2) as ex:
         assert [r.to_dict() for r in ex.map(fast_one, jobs)] == serial
+
+
+def test_optimise_scores_the_same_on_either_evaluator(tmp_path):
+    """``optimise --evaluator runtime`` (the reference) and ``fast`` (the default) give the
+    same history, score for score: the choice changes only the cost."""
+    from tests.test_cli import cli
+
+    hist = {}
+    for ev in ("runtime", "fast"):
+        out = tmp_path / f"{ev}.yaml"
+        res = cli("optimise", "--event", "sprint", "--fitness", "physics", "--physics-cycles",
+                  "1", "--optimiser", "ga", "--population", "4", "--elite", "1",
+                  "--generations", "2", "--workers", "1", "--quiet", "--evaluator", ev,
+                  "--out", str(out))
+        assert res.returncode == 0, res.stderr
+        hist[ev] = (tmp_path / f"{ev}.history.csv").read_text()
+    assert hist["runtime"] == hist["fast"] and hist["fast"].count("\n") >= 3

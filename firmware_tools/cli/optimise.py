@@ -73,6 +73,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--workers", type=int, help="threads for the evaluator, or processes for "
                    "the physics (default: all cores)")
+    p.add_argument("--evaluator", choices=("fast", "runtime"), default="fast",
+                   help="--fitness physics|robust: the physics evaluator, fast (the runtime's "
+                   "rules compiled, default) or runtime (the reference; the same scores)")
     p.add_argument("--cluster", metavar="ADDRESS",
                    help="--fitness physics|robust: run the physics checks on a Dask cluster, "
                    "given its scheduler's address (tcp://HOST:8786), or `local` for one "
@@ -201,7 +204,8 @@ def run(args: argparse.Namespace) -> int:
                           workers=args.workers, on_generation=progress, template=start,
                           physics_cycles=args.physics_cycles, sync=args.sync,
                           executor=executor if physical else None,
-                          robust=RobustOptions(args.robots, args.quantile, args.seed))
+                          robust=RobustOptions(args.robots, args.quantile, args.seed),
+                          evaluator=args.evaluator)
     finally:
         executor.close()
         if bar is not None:
