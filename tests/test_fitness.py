@@ -131,10 +131,13 @@ def test_level_and_slip_units():
 
 
 def test_sprint_speed_known_by_hand(robot, trot_sprint):
-    # Every stance foot moves straight back by the stride (0.02 m): D_A = D_B = 0.02.
+    # Every stance foot moves straight back by the stride (0.018 m, the sprint trot's):
+    # D_A = D_B = stride.
+    stride = trot_sprint.provenance["stride"]
+    assert stride == pytest.approx(0.018)
     ev = simulate(trot_sprint, robot, fitness="report")
     assert ev.valid
-    assert ev.speed == pytest.approx(0.04 / ev.cycle_time, rel=1e-9)
+    assert ev.speed == pytest.approx(2 * stride / ev.cycle_time, rel=1e-9)
     assert ev.score == pytest.approx(ev.speed - ev.stability_penalty)
     # Played backwards the stance pushes forward: the same speed, negative.
     back = trot_sprint.waypoints.copy()
