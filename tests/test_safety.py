@@ -407,6 +407,29 @@ def test_safe_stop_damps_the_held_servos_then_exits_all_12(robot):
     assert said[1].startswith("exit motor mode on all 12 servos")
 
 
+def test_a_hook_that_raises_never_cuts_the_safe_stop_short(robot):
+    """The caller's recording and event hooks may fail (a full disk, a dead viewer): the
+    damping still runs every tick and the exits still reach all 12."""
+    from firmware_tools.runtime.stop import safe_stop
+
+    bus, clock = _sim_servos(robot)
+    bus.enter_motor_mode()
+    sent = []
+    bus.send = (lambda orig: lambda *a, **k: (sent.append(1), orig(*a, **k)))(bus.send)
+    calls = []
+
+    def broken(*args: object) -> None:
+        calls.append(args)
+        raise OSError("no space left on device")
+
+    settings = RuntimeSettings(rate=200.0)
+    res = safe_stop(bus, settings, np.zeros(12), 0.5, clock, realtime=False,
+                    on_reply=broken, say=broken)
+    assert len(sent) == settings.ticks(settings.damping_time)  # every damping tick
+    assert all_exited(bus) and res.unacknowledged == [] and res.error is None
+    assert len(calls) == len(sent) + 3  # each damping reply, the exit's, and two events
+
+
 def test_safe_stop_without_hold_only_exits_and_names_the_silent(robot):
     from firmware_tools.runtime.stop import safe_stop
 

@@ -37,6 +37,16 @@ class StopResult:
     tries: np.ndarray = field(default_factory=lambda: np.zeros(12, dtype=int))
 
 
+def _quietly(fn: Callable[..., None] | None, *args: object) -> None:
+    """A caller's hook (recording, events): it must never cut the stop short."""
+    if fn is None:
+        return
+    try:
+        fn(*args)
+    except Exception:  # noqa: BLE001, S110 - the servos' stop comes before any log
+        pass
+
+
 def damp(servos: Servos, hold: np.ndarray, kd: np.ndarray | float, ticks: int, period: float,
          clock: Callable[[], float] = time.perf_counter, realtime: bool = True,
          window: float | None = None, on_reply: OnReply | None = None) -> None:
@@ -55,8 +65,7 @@ def damp(servos: Servos, hold: np.ndarray, kd: np.ndarray | float, ticks: int, p
                 res = servos.collect(time.perf_counter() + window if realtime else None)
         except Exception:  # noqa: BLE001 - keep damping whatever the bus says
             res = None
-        if on_reply is not None:
-            on_reply(res, "damping")
+        _quietly(on_reply, res, "damping")
         deadline += period
         while realtime and (left := deadline - clock()) > 0:
             time.sleep(min(left, 0.002))
@@ -79,8 +88,7 @@ def exit_motor_mode(servos: Servos, settings: RuntimeSettings,
         try:
             res = servos.exit_motor_mode(pending)
             pending = [j for j in pending if j in res.missing]
-            if on_reply is not None:
-                on_reply(res, "exit")
+            _quietly(on_reply, res, "exit")
         except Exception as exc:  # noqa: BLE001 - retried until the deadline
             out.error = f"{type(exc).__name__}: {exc}"
         if not pending or (clock() >= end and attempt >= 2):
@@ -120,14 +128,12 @@ def safe_stop(servos: Servos, settings: RuntimeSettings, hold: np.ndarray | None
     try:
         if hold is not None:
             n = settings.ticks(settings.damping_time)
-            if say is not None:
-                kd_max = float(np.max(kd))
-                say(f"damping: kp 0, kd {kd_max:g} for {n} ticks, then exit motor mode")
+            _quietly(say, f"damping: kp 0, kd {float(np.max(kd)):g} for {n} ticks, then exit "
+                     "motor mode")
             damp(servos, hold, kd, n, 1.0 / settings.rate, clock, realtime, window, on_reply)
     finally:
-        if say is not None:
-            say(f"exit motor mode on all 12 servos (retried for up to "
-                f"{settings.exit_deadline:g} s)")
+        _quietly(say, f"exit motor mode on all 12 servos (retried for up to "
+                 f"{settings.exit_deadline:g} s)")
         result = exit_motor_mode(servos, settings, clock, realtime, listen, on_reply)
         if on_result is not None:
             on_result(result)
