@@ -61,6 +61,10 @@ class Calibration:
         """Model joint velocities -> servo velocities: ``sign·dq``."""
         return self.sign * np.asarray(dq, dtype=float)
 
+    def torque_to_raw(self, tau: np.ndarray) -> np.ndarray:
+        """Model joint torques -> servo torques: ``sign·tau`` (a turned servo pushes back)."""
+        return self.sign * np.asarray(tau, dtype=float)
+
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"format": CALIBRATION_FORMAT}
         if self.robot is not None:

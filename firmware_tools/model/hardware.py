@@ -24,6 +24,7 @@ that gait tables record. Sections of the robot YAML::
       damping_kd: 1.0                        # safe stop: kp = 0, this kd
       reply_timeout: 0.004                   # s, to collect a cycle's replies
       watchdog: 0.25                         # s of silence after which the servos go limp
+      stance_feedforward: 1.0                # share of the stance load sent as tau_ff
       # the physical servo (the MuJoCo plant, physics/plant.py; defaults: Dynamixel XL430-W250)
       stall_torque: 1.4                      # N·m at zero speed
       no_load_speed: 5.97                    # rad/s at zero torque (the torque-speed line)
@@ -88,6 +89,7 @@ ACTUATOR_BOUNDS: dict[str, tuple[float, float, str]] = {
     "damping_kd": (0.0, 1000.0, "N·m·s/rad"),
     "reply_timeout": (0.0, 1.0, "s"),
     "watchdog": (0.0, 10.0, "s"),
+    "stance_feedforward": (0.0, 2.0, "of the stance legs' load"),
     # The physical servo (physics/plant.py): a torque-speed line, one torque limit for the
     # whole law, reflected inertia, joint friction, latencies, encoder noise.
     "stall_torque": (0.0, 1000.0, "N·m"),
@@ -173,6 +175,10 @@ class ActuatorModel:
     # MIT servos set it in their own setup menu (CAN_TIMEOUT, in 25 µs loop cycles: the
     # firmware default 1000 = 25 ms); the emulated ones in hil/ use 0.25 s.
     watchdog: float = 0.25
+    # The stance legs' share of the robot's weight fed forward as joint torque (the MIT
+    # law's tau_ff; model/load.py): 1.0 carries the whole load, so a loaded joint does not
+    # droop by load / run_kp below its waypoint; 0.0 sends no torque (as before).
+    stance_feedforward: float = 1.0
     # Per protocol family spoken by the robot: (protocol, actuator model, encodable ranges).
     # Empty for a model built without a servo map: every protocol then uses ``ranges``.
     families: tuple[tuple[str, str, ActuatorRanges], ...] = ()
@@ -389,7 +395,8 @@ def actuator_from_dict(data: Any, path: str | Path | None,
     r = Reader(path)
     sec = r.mapping(data, "actuator")
     r.only_keys(sec, ("model", *RANGE_FIELDS, "run_kp", "run_kd", "damping_kd",
-                      "reply_timeout", "watchdog", "families", *PHYSICAL_FIELDS), "actuator")
+                      "reply_timeout", "watchdog", "stance_feedforward", "families",
+                      *PHYSICAL_FIELDS), "actuator")
     primary = servo_map.protocol if servo_map is not None else "mit"
     used = servo_map.protocols if servo_map is not None else (primary,)
     model_name, base = _ranges_section(r, sec, "actuator", _default_model(primary))
@@ -424,7 +431,8 @@ def actuator_from_dict(data: Any, path: str | Path | None,
             raise r.fail(f"actuator.{k}", f"the families' {k} ranges do not overlap "
                          f"({', '.join(f'{n}: {list(getattr(g, k))}' for n, _, g in families)})")
     scalars = {}
-    for k in ("run_kp", "run_kd", "damping_kd", "reply_timeout", "watchdog"):
+    for k in ("run_kp", "run_kd", "damping_kd", "reply_timeout", "watchdog",
+              "stance_feedforward"):
         if k in sec:
             b_lo, b_hi, unit = ACTUATOR_BOUNDS[k]
             scalars[k] = r.number(sec[k], f"actuator.{k}", non_negative=True, lo=b_lo,

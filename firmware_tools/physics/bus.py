@@ -63,7 +63,7 @@ class PhysicsBus(Servos):
              torque: Iterable[float] | float = 0.0) -> None:
         """Apply the 12 commands and run the physics one control period under them."""
         cols = [np.broadcast_to(np.asarray(v, dtype=float), (12,)).copy() for v in
-                (position, velocity, kp, kd)]
+                (position, velocity, kp, kd, torque)]
         self._reply = self._state()
         self.plant.command(*cols)
         self.plant.advance()

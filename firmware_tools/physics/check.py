@@ -33,7 +33,7 @@ from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.runtime.loop import RunSummary, Runtime, RuntimeSettings
-from firmware_tools.sim.reference import simulate
+from firmware_tools.sim.reference import simulate, steady_cycle_time
 
 FALL_HEIGHT = 0.5  # fraction of the start height
 PHYSICS_RATIO = 0.7  # a gait passes when its real speed is at least this much of the model's
@@ -192,14 +192,29 @@ class ModelFigures:
     """What the kinematic model says of a gait: what a physics result is compared with."""
 
     valid: bool
-    cycle_time: float  # s
-    speed: float  # m/s or rad/s
+    cycle_time: float  # s, the period the gait settles into (sim.reference.steady_cycle_time)
+    speed: float  # m/s or rad/s at that period: what a physics run's ratio is against
+    first_cycle_time: float = math.nan  # s, SPEC §6's one cycle from the start state
+    first_cycle_speed: float = math.nan  # and its speed (the model fitness's)
+
+
+def steady_figures(valid: bool, first_time: float, first_speed: float, gait: GaitTable,
+                   robot: RobotDescription) -> ModelFigures:
+    """The model's figures from its first cycle's: the speed at the steady period (the
+    same travel per cycle, the period of :func:`steady_cycle_time`)."""
+    if not valid:
+        return ModelFigures(False, first_time, 0.0, first_time, first_speed)
+    period = steady_cycle_time(gait, robot)
+    if not math.isfinite(period) or period <= 0:
+        return ModelFigures(False, first_time, 0.0, first_time, first_speed)
+    return ModelFigures(True, period, first_speed * first_time / period, first_time,
+                        first_speed)
 
 
 def model_figures(gait: GaitTable, robot: RobotDescription) -> ModelFigures:
-    """The reference simulator's cycle time and speed of ``gait``."""
+    """The reference simulator's figures of ``gait``: its first cycle and the steady one."""
     model = simulate(gait, robot)
-    return ModelFigures(model.valid, model.cycle_time, model.speed)
+    return steady_figures(model.valid, model.cycle_time, model.speed, gait, robot)
 
 
 def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: int,

@@ -62,6 +62,7 @@ from firmware_tools.model.events import EVENTS
 from firmware_tools.model.fitness import cycle_travel, swing_foot_below
 from firmware_tools.model.gait import GaitTable, stance_run
 from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
+from firmware_tools.model.load import load_params, stance_torques
 from firmware_tools.model.motor import retarget, step_motors
 from firmware_tools.model.robot import GROUP, RobotDescription
 from firmware_tools.physics import check
@@ -77,6 +78,7 @@ from firmware_tools.physics.check import (
     physics_result,
     physics_settings,
     start_state,
+    steady_figures,
 )
 from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel, mjcf
@@ -210,7 +212,7 @@ def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, 
         wp_feet = kinematics.waypoint_feet(gait.waypoints, robot)
         speed = cycle_travel(wp_feet, gait.rp_array, EVENTS[gait.event].travel) / t
     stance = max(longest, 1) if valid else max(n, 1)
-    hit = (ModelFigures(valid, t, speed), stance)
+    hit = (steady_figures(valid, t, speed, gait, robot), stance)
     with _MODEL_LOCK:
         _MODEL_CACHE[key] = hit
         if len(_MODEL_CACHE) > 512:
@@ -267,9 +269,11 @@ def _outside(q, lo, hi):
 
 
 @_jit
-def _send(J, I, S, P, qlim, cmd, ref, prev):
+def _send(J, I, S, P, qlim, cmd, ref, prev, grounded, G, mounts, cpsi, spsi, scr, tau):
     """The runtime's ``_send``: a setpoint further outside its joint limits than the last
-    one is a fault (True); else the 12 commands through the calibration into ``cmd``."""
+    one is a fault (True); else the 12 commands through the calibration into ``cmd``
+    (positions, velocities, and the ``grounded`` legs' load as feed-forward torque,
+    model/load.py with ``G = load_params``)."""
     sign, offset = J[J_SIGN], J[J_OFFSET]
     for leg in range(4):
         for j in range(3):
@@ -285,12 +289,18 @@ def _send(J, I, S, P, qlim, cmd, ref, prev):
         for j in range(3):
             cmd[0, 3 * leg + j] = sign[leg, j] * ref[leg, j] + offset[leg, j]
             cmd[1, 3 * leg + j] = sign[leg, j] * ((ref[leg, j] - prev[leg, j]) * rate)
+    if G[4] != 0.0:
+        stance_torques(ref, grounded, G[0], G[1], G[2], mounts, cpsi, spsi, G[3], G[4],
+                       scr[0], scr[1], scr[2], scr[3], tau)
+    for leg in range(4):
+        for j in range(3):
+            cmd[2, 3 * leg + j] = sign[leg, j] * tau[leg, j] if G[4] != 0.0 else 0.0
     return False
 
 
 @_jit
 def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat, site_xpos,
-          now):
+          now, G, mounts, cpsi, spsi, scr, tau):
     """One tick of the runtime (runtime/loop.py ``_move_to`` / ``_run_gait``), up to its
     commands in ``cmd`` (SEND); or the run's end: DONE (the controlled stop is complete)
     or FAULT (the fault in ``I[I_FAULT]``, what the runtime's safe stop would name)."""
@@ -322,7 +332,8 @@ def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat,
         # The bounded-speed move to the start pose, then the hold.
         prev[:, :] = ref
         step_motors(ref, J[J_START], P[P_START_STEP])
-        if _send(J, I, S, P, qlim, cmd, ref, prev):
+        if _send(J, I, S, P, qlim, cmd, ref, prev, grounded, G, mounts, cpsi, spsi, scr,
+                 tau):
             return FAULT
         on = True
         for leg in range(4):
@@ -455,7 +466,8 @@ def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat,
     retarget(W, k, went, qlim[0], qlim[1], target)
     prev[:, :] = ref
     step_motors(ref, target, P[P_STEP])
-    if _send(J, I, S, P, qlim, cmd, ref, prev):
+    if _send(J, I, S, P, qlim, cmd, ref, prev, grounded, G, mounts, cpsi, spsi, scr,
+                 tau):
         return FAULT
     I[I_TICK] = tick + 1
     I[I_PENDING] = 1
@@ -633,7 +645,11 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     W = np.ascontiguousarray(gait.waypoints, dtype=np.float64)
     rp = np.ascontiguousarray(gait.rp_array, dtype=np.bool_)
     ev = np.zeros((64 * (cycles + 2) * len(rp) if events else 16, 4), dtype=np.int64)
-    cmd = np.zeros((2, 12))
+    cmd = np.zeros((3, 12))
+    load = load_params(robot)
+    mounts, cpsi, spsi = frame_arrays(robot)
+    scr = np.zeros((4, 4))
+    tau = np.zeros((4, 3))
     act = robot.actuator
     kp = np.full(12, float(act.run_kp))
     kd = np.full(12, float(act.run_kd))
@@ -647,13 +663,13 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
         elif not events:
             ist[I_NEV] = 0  # events not kept: the buffer is scratch
         code = _tick(W, rp, J, ist, bst, sst, par, qpar, qlim, m, stance, ev, cmd, reply,
-                     xpos, xquat, site_xpos, d.time)
+                     xpos, xquat, site_xpos, d.time, load, mounts, cpsi, spsi, scr, tau)
         if code != SEND:
             break
         if feas is not None and m[M_STARTED]:  # sampled while the distance is
             feas.active = not m[M_FROZEN]
         reply = answer()[0]  # PhysicsBus.send: the reply, the command, one period
-        command(cmd[0].copy(), cmd[1].copy(), kp, kd)
+        command(cmd[0].copy(), cmd[1].copy(), kp, kd, cmd[2].copy())
         advance()
     else:
         raise RuntimeError(f"{gait.name}: the fast physics run did not end in "

@@ -16,7 +16,7 @@ runs, its position with the encoder's noise.
 
 The servo (the robot description's ``actuator:`` physical figures, through
 :attr:`PhysicsModel.servo <firmware_tools.physics.model.PhysicsModel.servo>`): the MIT
-law ``tau = kp (q* - q) + kd (dq* - dq)`` as one MuJoCo actuator per joint, its force
+law ``tau = kp (q* - q) + kd (dq* - dq) + tau_ff`` as one MuJoCo actuator per joint, its force
 range set before every MuJoCo step from the joint's speed by the DC motor's
 torque-speed line (stall torque at rest, none at the no-load speed) and capped by one
 torque limit for the whole law; reflected inertia, Coulomb and viscous friction are
@@ -87,7 +87,7 @@ class Plant:
         self.rng = np.random.default_rng(seed)
         self.observer = observer
         self.ticks = 0
-        self._last = [np.zeros(12), np.zeros(12), np.zeros(12), np.zeros(12)]
+        self._last = [np.zeros(12) for _ in range(5)]
         self._queue: list[list[np.ndarray]] = []  # commands on their way (latency)
         self._noise_tick = -1
         self._noise = np.zeros(12)
@@ -129,9 +129,11 @@ class Plant:
         self.motor_mode[joints] = on
 
     def command(self, position: np.ndarray, velocity: np.ndarray, kp: np.ndarray,
-                kd: np.ndarray) -> None:
-        """The 12 commands as sent this tick ((12,) arrays); they act ``latency`` ticks on."""
+                kd: np.ndarray, torque: np.ndarray | None = None) -> None:
+        """The 12 commands as sent this tick ((12,) arrays; ``torque`` the law's
+        feed-forward, zero when None); they act ``latency`` ticks on."""
         cols = [np.asarray(c, dtype=float) for c in (position, velocity, kp, kd)]
+        cols.append(np.zeros(12) if torque is None else np.asarray(torque, dtype=float))
         if self.latency:
             self._queue.append(cols)
             if len(self._queue) <= self.latency:  # nothing has arrived yet: run as before
@@ -142,14 +144,15 @@ class Plant:
         self._apply(*cols)
 
     def _apply(self, position: np.ndarray, velocity: np.ndarray, kp: np.ndarray,
-               kd: np.ndarray) -> None:
-        """The law in force: ctrl = kp q* + kd dq*, bias = -kp q - kd dq (real gains)."""
+               kd: np.ndarray, torque: np.ndarray) -> None:
+        """The law in force: ctrl = kp q* + kd dq* + tau_ff, bias = -kp q - kd dq (real
+        gains); a servo out of motor mode applies nothing."""
         pm, m, d = self.pm, self.model, self.d
         kp = np.where(self.motor_mode, kp * self.kp_scale, 0.0)
         kd = np.where(self.motor_mode, kd * self.kd_scale, 0.0)
         m.actuator_biasprm[pm.act, 1] = -kp
         m.actuator_biasprm[pm.act, 2] = -kd
-        d.ctrl[pm.act] = kp * position + kd * velocity
+        d.ctrl[pm.act] = kp * position + kd * velocity + np.where(self.motor_mode, torque, 0.0)
 
     def _limit_torque(self) -> None:
         """The torque-speed line at the joints' speed now, as the actuators' force range."""

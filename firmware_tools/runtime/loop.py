@@ -49,6 +49,7 @@ from firmware_tools.model.engine import EngineEvent, GaitEngine
 from firmware_tools.model.events import event_spec
 from firmware_tools.model.fitness import cycle_travel
 from firmware_tools.model.gait import GaitTable
+from firmware_tools.model.load import StanceFeedForward
 from firmware_tools.model.motor import clamp_target, motor_step
 from firmware_tools.model.robot import GROUP, RobotDescription
 from firmware_tools.runtime.plausibility import (
@@ -137,6 +138,9 @@ class Runtime:
         self.q_min, self.q_max = robot.q_min_array, robot.q_max_array
         act = robot.actuator
         self.kp, self.kd, self.damping_kd = act.run_kp, act.run_kd, act.damping_kd
+        # The stance legs' load as the law's feed-forward torque (model/load.py).
+        self._feedforward = StanceFeedForward(robot)
+        self._all_down = np.ones(4, dtype=bool)
         self._stop_requested: str | None = None
         self._abort: str | None = None
         self.summary = RunSummary(gait.name, gait.event)
@@ -260,9 +264,11 @@ class Runtime:
     def _outside(self, q: np.ndarray) -> np.ndarray:
         return np.maximum(np.maximum(self.q_min - q, q - self.q_max), 0.0)
 
-    def _send(self, ref: np.ndarray, prev: np.ndarray, kp: float, kd: float) -> None:
-        """Setpoints ``ref`` (model angles) to the servos; :meth:`_wait` collects the
-        replies into ``_fb``.
+    def _send(self, ref: np.ndarray, prev: np.ndarray, kp: float, kd: float,
+              stance: np.ndarray | None = None) -> None:
+        """Setpoints ``ref`` (model angles) to the servos, with the ``stance`` legs' share
+        of the weight as feed-forward torque (all four when None: the robot stands on
+        its feet before the gait); :meth:`_wait` collects the replies into ``_fb``.
 
         A setpoint that would leave the joint limits (further out than the last one:
         the move to the start pose may begin outside them) is a fault."""
@@ -281,9 +287,11 @@ class Runtime:
         vel = (ref - prev) * self.s.rate
         raw = self.cal.to_raw(ref).reshape(12)
         raw_v = self.cal.velocity_to_raw(vel).reshape(12)
+        tau = self.cal.torque_to_raw(
+            self._feedforward(ref, self._all_down if stance is None else stance)).reshape(12)
         c0 = time.thread_time() if self.tick_stats is not None else 0.0
         try:
-            self.bus.send(raw, raw_v, kp, kd, 0.0)
+            self.bus.send(raw, raw_v, kp, kd, tau)
         except SetpointError as exc:
             raise SafetyFault(f"setpoint not encodable: {exc}") from None
         except Exception as exc:
@@ -517,7 +525,7 @@ class Runtime:
             # 3. references take one motor-model step, and go to the servos
             prev = ref
             ref = motor_step(ref, target, self.step)
-            self._send(ref, prev, self.kp, self.kd)
+            self._send(ref, prev, self.kp, self.kd, engine.grounded)
             t_sent = self.clock() - self._t0
             self._unrecorded = ref  # until its replies are recorded with it
             tick = summ.ticks = tick + 1

@@ -187,3 +187,45 @@ def nominal_stance_steps(gait: GaitTable, robot: RobotDescription) -> int:
 
     ev = simulate(gait, robot, on_step=on_step)
     return max(max(longest), 1) if ev.valid else max(ev.steps, 1)
+
+
+#: Cycles the model runs to find the period a gait settles into (the first two are the
+#: start's transient and are not counted).
+STEADY_CYCLES = 6
+
+
+def steady_cycle_time(gait: GaitTable, robot: RobotDescription,
+                      cycles: int = STEADY_CYCLES) -> float:
+    """The period (s) the gait settles into on ideal motors when it runs on: the engine of
+    SPEC §5 as :func:`simulate` steps it, for ``cycles`` cycles, the mean period of the
+    cycles after the first two; NaN when it does not complete them in ``cycles · t_max``.
+
+    Why: SPEC §6 scores one cycle from the start state (both groups grounded, group B
+    dephased), which the running gait never returns to. Once it runs on, a group that
+    reached its lift-off waypoint waits for the other group to land, and the period
+    settles longer: 0.49 s against 0.40 s for the sprint trot, 0.49 against 0.415 for the
+    shipped sprint, 0.43 against 0.36 for the rotation (2026-12-13). A physics run of 20
+    cycles is compared with this, what the model predicts for the same run."""
+    W = gait.waypoints
+    q_min, q_max = robot.q_min_array, robot.q_max_array
+    engine = GaitEngine(gait.rp, gait.sync)
+    q = W[np.arange(4), engine.k].copy()
+    target = q.copy()
+    at_target = np.zeros(4, dtype=bool)
+    step = robot.v_m * robot.dt
+    ends: list[int] = []
+    limit = int(math.ceil(cycles * robot.t_max / robot.dt))
+    n = 0
+    while len(ends) < cycles and n < limit:
+        legs_reached(q, target, at_target)
+        engine.advance(at_target)
+        retarget(W, engine.k, engine.moved(), q_min, q_max, target)
+        step_motors(q, target, step)
+        n += 1
+        legs_reached(q, target, at_target)
+        engine.touch_down(at_target)
+        while engine.cycles > len(ends):
+            ends.append(n)
+    if len(ends) < cycles or cycles < 3:
+        return math.nan
+    return (ends[-1] - ends[1]) / (cycles - 2) * robot.dt
