@@ -17,10 +17,11 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from firmware_tools.physics import check  # noqa: E402
 from firmware_tools.physics.check import physics_run  # noqa: E402
 from firmware_tools.physics.fast import fast_check, fast_model, fast_population, fast_run  # noqa: E402
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set  # noqa: E402
-from firmware_tools.sim.reference import nominal_stance_steps, simulate  # noqa: E402
+from firmware_tools.sim.reference import nominal_stance_steps, simulate, steady_cycle_time  # noqa: E402
 
 FIGURES = ("time", "cycle_time", "model_cycle_time", "distance", "drift", "yaw", "speed",
            "model_speed", "ratio", "max_roll", "max_pitch", "max_slip")
@@ -113,9 +114,15 @@ def test_the_model_pass_is_the_reference_simulator(robot, gaits):
     for gait in gaits:
         model, stance = fast_model(gait, robot)
         ev = simulate(gait, robot)
-        assert model.valid == ev.valid and model.cycle_time == ev.cycle_time, gait.name
+        assert model.valid == ev.valid and model.first_cycle_time == ev.cycle_time, gait.name
         if ev.valid:
-            assert model.speed == pytest.approx(ev.speed, abs=1e-12, rel=0), gait.name
+            assert model.first_cycle_speed == pytest.approx(ev.speed, abs=1e-12, rel=0)
+            # the steady figures: the same travel per cycle over the steady period
+            period = steady_cycle_time(gait, robot)
+            assert model.cycle_time == period, gait.name
+            assert model.speed == pytest.approx(ev.speed * ev.cycle_time / period,
+                                                abs=1e-12, rel=0), gait.name
+            assert model == check.model_figures(gait, robot), gait.name
         assert stance == nominal_stance_steps(gait, robot), gait.name
 
 

@@ -39,11 +39,21 @@ def test_report_rule_livelocks_and_pair_rule_does_not():
     legs drift apart: the stage-0 sprint (the former shipped sprint's waypoints, searched
     on the grounded fitness for v_m 3; a copy in tests/data) with its CoG 1 cm left, one of
     issue 13's perturbations. The report's rule lifts one group again and again while the
-    other is held down and dragged; the pair rule never does, and walks faster."""
+    other is held down and dragged; the pair rule never does, and walks faster.
+
+    Without the stance feed-forward (``actuator.stance_feedforward: 0``, as when issue 13
+    found the livelock): the feed-forward keeps the loaded legs on their waypoints, and
+    this perturbation no longer parts the group's legs enough to show it."""
+    import dataclasses
+
     from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.perturb import Perturbation
 
-    robot = load_robot()
+    base = load_robot()
+    extra = dict(base.extra)
+    extra["actuator"] = {**extra.get("actuator", {}), "stance_feedforward": 0.0}
+    robot = dataclasses.replace(base, extra=extra)
+    assert robot.actuator.stance_feedforward == 0.0
     gait = load_gait(DATA / "livelock-sprint.yaml", robot)
     left = Perturbation("CoG 1 cm left", cog=(0.0, 0.01, 0.0))
     report, rs = physics_run(gait.with_waypoints(gait.waypoints, sync="report"), robot,
