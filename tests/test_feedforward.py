@@ -156,9 +156,8 @@ def test_the_runtime_sends_the_stance_legs_load_as_torque(robot, trot_sprint):
     """The CAN commands of a run carry the feed-forward through the mounting (sign·tau):
     on the four legs while the feet are all down (the start move), on a diagonal pair
     while the other pair swings, the very figures of model/load.py at the command's pose."""
-    from tests.test_runtime import ideal_run, random_mounting
-
     from firmware_tools.runtime.settings import RuntimeSettings
+    from tests.test_runtime import ideal_run, random_mounting
 
     summary, servos, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=1), seed=3)
     assert summary.exit_code == 0
@@ -187,11 +186,10 @@ def test_the_steady_period_is_what_the_runtime_runs_on_ideal_servos(robot, name)
     """Independent of the model's own loop: the Python runtime on ideal servos (they are
     where they were told, at once) settles into the period steady_cycle_time says, to a
     tick per cycle; and the first cycle from the start state is shorter."""
-    from tests.test_runtime import ideal_run
-
     from firmware_tools.io.paths import packaged_gait
     from firmware_tools.model.gait import load_gait
     from firmware_tools.runtime.settings import RuntimeSettings
+    from tests.test_runtime import ideal_run
 
     gait = load_gait(packaged_gait(name), robot)
     settings = RuntimeSettings(cycles=8)
