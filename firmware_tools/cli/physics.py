@@ -20,7 +20,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "description, and report distance, drift, yaw, speed against the model's, roll / pitch, "
         "stance slip and whether it fell, with feasibility figures (peak torque against the "
         "servos' torque-speed line, peak joint speed, time with no foot down, stance slip "
-        "speed, impact force). Deterministic.")
+        "speed, impact force) and the static-walking figures (the fraction of ticks with 0-4 "
+        "feet loaded, flight, the CG outside the loaded feet's support, the longest flight) "
+        "with the verdict of the robot's physics: bounds (SPEC §6c). Deterministic.")
     p.add_argument("gait", metavar="GAIT.yaml")
     add_robot_option(p)
     p.add_argument("--cycles", type=int, default=20, help="gait cycles (20)")
@@ -83,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(res.format())
         print(res.format_feasibility())
+        print(res.format_support())
         if conv is not None:
             print(conv.format())
         if args.log:

@@ -21,8 +21,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "perturbations (friction, masses, CoG, gains, torque limit, latency, calibration "
         "error, timestep), a seeded set of random robots drawn from the robot description's "
         "`randomise:` ranges, tiny perturbations (gains ±5 %, friction ±2 %) for the spread, "
-        "and one long nominal run. Prints success fractions (no fall or fault, at least 50 % "
-        "and 70 % of the model's speed) and speed quantiles.")
+        "and one long nominal run. Prints success fractions (no fall or fault, static walking "
+        "by the robot's physics: bounds, at least 50 % and 70 % of the model's speed), speed "
+        "quantiles and the static-walking figures (static failures, median flight and CG "
+        "outside the loaded support).")
     p.add_argument("gait", metavar="GAIT", help="a gait file, or a shipped gait by name")
     add_robot_option(p)
     p.add_argument("--cycles", type=int, default=20, help="gait cycles per run (20)")

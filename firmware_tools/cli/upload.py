@@ -54,7 +54,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--min-success", type=_fraction, default=DEFAULT_MIN_SUCCESS,
                    metavar="FRACTION",
                    help="the least fraction of the robustness report's random robots that must "
-                   "walk (no fall or fault) at 70 %% of the model's speed or more (default "
+                   "walk (no fall or fault, statically: SPEC §6c) at 70 %% of the model's speed "
+                   "or more (default "
                    f"{DEFAULT_MIN_SUCCESS:g}; 0.8 or 80%%)")
     p.add_argument("--force", action="store_true",
                    help="install even without a robustness report or below --min-success "

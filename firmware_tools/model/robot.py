@@ -62,7 +62,12 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "dt": (1e-4, 0.1, "s"), "t_max": (0.0, 60.0, "s"),
 }
 # Hardware sections (firmware_tools.model.hardware), kept as given and read on demand.
-_OPEN_SECTIONS = ("servos", "actuator", "runtime", "randomise", "links")
+_OPEN_SECTIONS = ("servos", "actuator", "runtime", "randomise", "links", "physics")
+#: The static-walking rule's bounds (``physics:`` section, SPEC §6c): the largest fraction
+#: of a physics run's gait ticks with no foot loaded, and with the CG more than ``d_zs``
+#: outside the loaded feet's support. Outside the hash: they judge a physics run, they
+#: do not change what a gait does in the model.
+STATIC_DEFAULTS: dict[str, float] = {"max_flight": 0.02, "max_outside_support": 0.05}
 #: The links of a leg the ``links:`` section may weigh, with the geometry field of their
 #: length (the foot has none: its mass sits at the foot sphere's centre).
 LINKS: dict[str, str | None] = {"coxa": "l1", "femur": "l2", "tibia": "l3", "foot": None}
@@ -92,6 +97,14 @@ class LinkMasses:
     @property
     def per_leg(self) -> float:
         return self.coxa.mass + self.femur.mass + self.tibia.mass + self.foot.mass
+
+
+@dataclass(frozen=True)
+class StaticBounds:
+    """The static-walking rule's bounds (``physics:`` section; fractions of the ticks)."""
+
+    max_flight: float = STATIC_DEFAULTS["max_flight"]
+    max_outside_support: float = STATIC_DEFAULTS["max_outside_support"]
 
 
 @dataclass(frozen=True)
@@ -199,6 +212,11 @@ class RobotDescription:
         return links_from_dict(self.extra.get("links", {}), self.source, self)
 
     @cached_property
+    def static_bounds(self) -> StaticBounds:
+        """The static-walking rule's bounds (default: 2 % flight, 5 % CG outside)."""
+        return static_bounds_from_dict(self.extra.get("physics", {}), self.source)
+
+    @cached_property
     def sha256(self) -> str:
         """sha256 of the canonical form as compact sorted JSON: stable across formatting."""
         text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
@@ -255,7 +273,20 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> RobotDescripti
     robot.servo_map  # noqa: B018 - validate the hardware sections now, naming their fields
     robot.actuator  # noqa: B018
     robot.links  # noqa: B018
+    robot.static_bounds  # noqa: B018
     return robot
+
+
+def static_bounds_from_dict(data: Any, path: str | Path | None) -> StaticBounds:
+    """The ``physics:`` section: ``max_flight`` and ``max_outside_support``, fractions in
+    [0, 1] of a physics run's gait ticks; errors name the field."""
+    r = Reader(path)
+    sec = r.mapping(data, "physics")
+    r.only_keys(sec, STATIC_DEFAULTS, "physics")
+    values = {k: r.number(sec.get(k, default), f"physics.{k}", non_negative=True, lo=0.0,
+                          hi=1.0)
+              for k, default in STATIC_DEFAULTS.items()}
+    return StaticBounds(**values)
 
 
 def links_from_dict(data: Any, path: str | Path | None, robot: RobotDescription) -> LinkMasses:

@@ -27,11 +27,12 @@ from firmware_tools.model.engine import GaitEngine
 from firmware_tools.model.events import event_spec
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.jit import jitable
-from firmware_tools.model.robot import RobotDescription
+from firmware_tools.model.robot import RobotDescription, StaticBounds
 from firmware_tools.physics.bus import PhysicsBus
 from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
+from firmware_tools.physics.support import L_DIST, SupportSampler, static_verdict
 from firmware_tools.runtime.loop import RunSummary, Runtime, RuntimeSettings
 from firmware_tools.sim.reference import simulate
 
@@ -69,6 +70,20 @@ class PhysicsResult:
     slip_median: float = math.nan  # m/s, grounded feet's horizontal speed
     slip_max: float = math.nan
     impact: float = math.nan  # peak total vertical contact force / weight
+    # Static walking (physics/support.py), once per gait tick over the same ticks as the
+    # distance: the fraction of ticks with 0-4 feet loaded, flight (= loaded_0), the CG
+    # more than d_zs outside the loaded feet's support, the longest flight (s), and the
+    # verdict of the static-walking rule (SPEC §6c; the robot's physics: bounds).
+    loaded_0: float = math.nan
+    loaded_1: float = math.nan
+    loaded_2: float = math.nan
+    loaded_3: float = math.nan
+    loaded_4: float = math.nan
+    flight: float = math.nan
+    outside_support: float = math.nan
+    longest_flight: float = math.nan  # s
+    static_ok: bool = True
+    static_reason: str | None = None
 
     def to_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -94,6 +109,16 @@ class PhysicsResult:
                 f"down {self.airborne:.1%} of the time; stance slip {self.slip_median:.3f} m/s "
                 f"median, {self.slip_max:.3f} max; impact {self.impact:.2f}x weight")
 
+    def format_support(self) -> str:
+        """The static-walking figures and verdict as one line (``physics`` prints it)."""
+        if not math.isfinite(self.flight):
+            return "static walking: not measured (the run never reached the gait)"
+        feet = " / ".join(f"{getattr(self, f'loaded_{k}'):.1%}" for k in range(5))
+        verdict = "ok" if self.static_ok else f"FAILED: {self.static_reason}"
+        return (f"static walking: 0 / 1 / 2 / 3 / 4 feet loaded {feet} of the gait's ticks; "
+                f"flight {self.flight:.1%} (longest {self.longest_flight * 1000:.0f} ms), CG "
+                f"outside the loaded support {self.outside_support:.1%}: {verdict}")
+
 
 # ------------------------------------------------ what both evaluators measure
 # The observer's measurements, once: a float state vector ``m`` (indices below) and the
@@ -101,8 +126,8 @@ class PhysicsResult:
 # The runtime-driven check calls it as Python from its recorder; the fast evaluator
 # (physics/fast.py) compiles the same function into its tick kernel (``jitable``).
 (M_STARTED, M_X0, M_Y0, M_T0, M_X1, M_Y1, M_YAW1, M_T1, M_FROZEN, M_PREV_YAW, M_YAW,
- M_ROLL, M_PITCH, M_SLIP, M_FELL, M_FALL_Z, M_FALL_ROLL, M_FALL_PITCH) = range(18)
-M_SIZE = 20  # (two spare slots for the evaluators' own use)
+ M_ROLL, M_PITCH, M_SLIP, M_FELL, M_FALL_Z, M_FALL_ROLL, M_FALL_PITCH, M_OBSERVED) = range(19)
+M_SIZE = 20  # (a spare slot for the evaluators' own use)
 
 
 def new_measurements() -> tuple[np.ndarray, np.ndarray]:
@@ -134,6 +159,7 @@ def observe(m: np.ndarray, stance: np.ndarray, xpos: np.ndarray, xquat: np.ndarr
     ``grounded`` (4,): the engine's support after this tick's touch-downs; ``done``: the
     cycles asked for are complete (distance, yaw and time freeze after this tick). True
     when this tick is the first one with the body fallen (then ``m`` holds its pose)."""
+    m[M_OBSERVED] += 1.0  # the ticks observed (the fast evaluator samples the support on them)
     px, py, pz = xpos[torso, 0], xpos[torso, 1], xpos[torso, 2]
     roll, pitch, yaw = rpy(xquat[torso, 0], xquat[torso, 1], xquat[torso, 2], xquat[torso, 3])
     if m[M_STARTED] == 0.0:
@@ -204,9 +230,13 @@ def model_figures(gait: GaitTable, robot: RobotDescription) -> ModelFigures:
 
 def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: int,
                    exit_code: int, stop: str, model: ModelFigures,
-                   feasibility: dict[str, float] | None = None) -> PhysicsResult:
-    """The result of a run from its measurements ``m``, how it ended and its feasibility
-    figures (physics/feasibility.py ``result_fields``): both evaluators build it here."""
+                   feasibility: dict[str, float] | None = None,
+                   support: dict[str, float] | None = None,
+                   bounds: StaticBounds | None = None) -> PhysicsResult:
+    """The result of a run from its measurements ``m``, how it ended, its feasibility
+    figures (physics/feasibility.py ``result_fields``) and its static-walking figures
+    (physics/support.py ``support_fields``) judged by ``bounds`` (the robot's
+    ``static_bounds``): both evaluators build it here."""
     if m[M_STARTED]:
         x0, y0, t0 = float(m[M_X0]), float(m[M_Y0]), float(m[M_T0])
         x1, y1, yaw, t1 = float(m[M_X1]), float(m[M_Y1]), float(m[M_YAW1]), float(m[M_T1])
@@ -219,11 +249,17 @@ def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: 
     reason = fall_reason(m)
     if reason is None and exit_code != 0:
         reason = stop
+    static = dict(support or {})
+    if static:
+        b = bounds or StaticBounds()
+        static["static_ok"], static["static_reason"] = static_verdict(
+            static["flight"], static["outside_support"], b.max_flight, b.max_outside_support)
     return PhysicsResult(
         gait.name, gait.event, n, t, t / n if n else math.nan,
         model.cycle_time if model.valid else math.nan, x1 - x0, y1 - y0, yaw, speed,
         model_speed, speed / model_speed if model_speed else math.nan, float(m[M_ROLL]),
-        float(m[M_PITCH]), float(m[M_SLIP]), bool(m[M_FELL]), reason, **(feasibility or {}))
+        float(m[M_PITCH]), float(m[M_SLIP]), bool(m[M_FELL]), reason, **(feasibility or {}),
+        **static)
 
 
 def physics_settings(rate: float, cycles: int) -> RuntimeSettings:
@@ -243,6 +279,7 @@ class _Observer:
         self.cycles = cycles
         self.runtime: Runtime | None = None
         self.m, self.stance = new_measurements()
+        self.support = SupportSampler(pm, data)
 
     @property
     def fell(self) -> bool:
@@ -256,6 +293,15 @@ class _Observer:
              grounded: np.ndarray, targets: np.ndarray) -> None:
         d, pm = self.d, self.pm
         done = self.runtime is not None and self.runtime.summary.cycles >= self.cycles
+        # The support, counted over the ticks the distance is measured over (before the
+        # observer: a fall stops the run from it).
+        self.support.sample(count=not self.m[M_FROZEN])
+        if self.inner is not None:
+            record = getattr(self.inner, "support", None)
+            if record is not None:
+                sup = self.support
+                record(t, sup.forces.copy(), sup.loaded, float(sup.last[L_DIST]),
+                       np.array(d.site_xpos[pm.foot_sites]), np.array(d.subtree_com[0]))
         if observe(self.m, self.stance, d.xpos, d.xquat, d.site_xpos, pm.torso,
                    pm.foot_sites, grounded, t, done, self.z0, FALL_HEIGHT, FALL_TILT):
             if self.runtime is not None:
@@ -355,13 +401,18 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     obs.runtime = rt
     summary = rt.run()
     result = physics_result(gait, cycles, obs.m, summary.cycles, summary.exit_code,
-                            summary.stop, model_figures(gait, robot), feas.result_fields())
+                            summary.stop, model_figures(gait, robot), feas.result_fields(),
+                            obs.support.result_fields(1.0 / rate), robot.static_bounds)
     return result, summary
 
 
 def physics_score(result: PhysicsResult) -> float:
-    """The physics fitness: the measured speed (m/s or rad/s); ``-inf`` for a fall."""
-    return -math.inf if result.fell or not math.isfinite(result.speed) else result.speed
+    """The physics fitness: the measured speed (m/s or rad/s); ``-inf`` for a fall, and
+    zero for a run that breaks the static-walking rule (SPEC §6c: speed bought by flight,
+    or with the CG off its support, is not speed a robot without an IMU keeps)."""
+    if result.fell or not math.isfinite(result.speed):
+        return -math.inf
+    return result.speed if result.static_ok else 0.0
 
 
 def _check_one(args: tuple) -> PhysicsResult:

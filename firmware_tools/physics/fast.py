@@ -64,11 +64,12 @@ from firmware_tools.model.gait import GaitTable, stance_run
 from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
 from firmware_tools.model.motor import retarget, step_motors
 from firmware_tools.model.robot import GROUP, RobotDescription
-from firmware_tools.physics import check
+from firmware_tools.physics import check, support
 from firmware_tools.physics.check import (
     FALL_HEIGHT,
     FALL_TILT,
     M_FROZEN,
+    M_OBSERVED,
     M_STARTED,
     ModelFigures,
     PhysicsResult,
@@ -82,6 +83,7 @@ from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel, mjcf
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.physics.plant import Plant
+from firmware_tools.physics.support import SupportSampler, support_update
 from firmware_tools.runtime.plausibility import (
     CalibrationRefused,
     check_calibration,
@@ -99,9 +101,10 @@ __all__ = ["fast_check", "fast_evaluate", "fast_model", "fast_one", "fast_one_le
 def _cache_dir() -> str:
     """numba's cache for these kernels: beside the batched evaluator's (keyed by the model
     sources it inlines), keyed again by this file and check.py, whose ``observe`` is
-    inlined too (numba itself checks only the kernel's own file)."""
+    inlined too, and support.py's ``support_update`` (numba itself checks only the
+    kernel's own file)."""
     digest = hashlib.sha256()
-    for path in (Path(__file__), Path(check.__file__)):
+    for path in (Path(__file__), Path(check.__file__), Path(support.__file__)):
         digest.update(path.read_bytes())
     return str(Path(nb.config.CACHE_DIR) / f"fast-{digest.hexdigest()[:12]}")
 
@@ -216,6 +219,13 @@ def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, 
         if len(_MODEL_CACHE) > 512:
             _MODEL_CACHE.popitem(last=False)
     return hit
+
+
+@_jit
+def _support_update(s, last, forces, site_xpos, feet, com, threshold, d_zs, count):
+    """support.py's ``support_update`` compiled (the tick loop calls it once per measured
+    gait tick, after the kernel's ``observe``)."""
+    support_update(s, last, forces, site_xpos, feet, com, threshold, d_zs, count)
 
 
 # ------------------------------------------------------------------- the tick kernel
@@ -573,11 +583,15 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     summary = RunSummary(gait.name, gait.event)
     model, stance_steps = fast_model(gait, robot)
     m, stance = new_measurements()
+    # The support, sampled on the gait ticks whose distance is measured (physics/support.py).
+    sup = SupportSampler(pm, d, _support_update)
+    sample = sup.sample
 
     def ended() -> tuple[PhysicsResult, RunSummary]:
         return physics_result(gait, cycles, m, summary.cycles, summary.exit_code,
                               summary.stop, model,
-                              feas.result_fields() if feas is not None else None), summary
+                              feas.result_fields() if feas is not None else None,
+                              sup.result_fields(1.0 / rate), robot.static_bounds), summary
 
     # Pre-flight, with the runtime's own checks (the rate's whole timesteps: the Plant).
     check_rate_against_watchdog(rate, robot.actuator.watchdog)
@@ -646,8 +660,11 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
             ev = np.concatenate([ev, np.zeros_like(ev)])
         elif not events:
             ist[I_NEV] = 0  # events not kept: the buffer is scratch
+        observed, frozen = m[M_OBSERVED], m[M_FROZEN]
         code = _tick(W, rp, J, ist, bst, sst, par, qpar, qlim, m, stance, ev, cmd, reply,
                      xpos, xquat, site_xpos, d.time)
+        if m[M_OBSERVED] != observed and not frozen:  # a measured gait tick
+            sample()
         if code != SEND:
             break
         if feas is not None and m[M_STARTED]:  # sampled while the distance is

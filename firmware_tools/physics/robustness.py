@@ -3,8 +3,10 @@
 For one gait: the fixed single perturbations (physics/perturb.py), a seeded set of
 random robots, the spread under tiny perturbations (gains ±5 %, friction ±2 %), and
 one long nominal run. A run succeeds when the robot neither falls nor faults (a
-livelock or any safety stop is a fault) and makes at least 50 % (or 70 %) of the
-model's speed; a fall or a fault counts as zero speed in the quantiles.
+livelock or any safety stop is a fault), walks statically (the static-walking rule of
+SPEC §6c: little flight, the CG over the loaded feet; physics/support.py) and makes at
+least 50 % (or 70 %) of the model's speed; a fall, a fault or a static failure counts
+as zero speed in the quantiles.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ QUANTILES = (0.1, 0.2, 0.5, 0.9)
 
 
 def real_speed(r: PhysicsResult) -> float:
-    """The speed a run made: zero for a fall or a fault."""
-    if r.fell or r.reason is not None or not math.isfinite(r.speed):
+    """The speed a run made: zero for a fall, a fault or a static failure (flight or the
+    CG off its support beyond the robot's bounds, SPEC §6c)."""
+    if r.fell or r.reason is not None or not r.static_ok or not math.isfinite(r.speed):
         return 0.0
     return r.speed
 
@@ -45,7 +48,22 @@ def _feasibility(res: list[PhysicsResult]) -> dict[str, float | None]:
 
 
 def succeeded(r: PhysicsResult, bar: float) -> bool:
-    return (not r.fell and r.reason is None and math.isfinite(r.ratio) and r.ratio >= bar)
+    """No fall, no fault, static walking (SPEC §6c), and at least ``bar`` of the model's
+    speed."""
+    return (not r.fell and r.reason is None and r.static_ok and math.isfinite(r.ratio)
+            and r.ratio >= bar)
+
+
+def _static(res: list[PhysicsResult]) -> dict[str, Any]:
+    """The runs' static-walking figures: how many broke the rule, the median flight and
+    CG-outside fractions, the longest flight of any run (s)."""
+    def agg(fn: Any, key: str) -> float | None:
+        vals = [getattr(r, key) for r in res if math.isfinite(getattr(r, key))]
+        return float(fn(vals)) if vals else None
+    return {"static_failures": int(sum(not r.static_ok for r in res)),
+            "flight_median": agg(np.median, "flight"),
+            "outside_support_median": agg(np.median, "outside_support"),
+            "longest_flight": agg(max, "longest_flight")}
 
 
 @dataclass
@@ -67,6 +85,7 @@ class RobustnessReport:
             "success_70": float(np.mean([succeeded(r, 0.7) for r in res])) if res else None,
             "falls": int(sum(r.fell for r in res)),
             "faults": int(sum((r.reason is not None) and not r.fell for r in res)),
+            **_static(res),
         }
         if res:
             out["speed_quantiles"] = {f"p{int(q * 100)}": float(np.quantile(speeds, q))
@@ -88,7 +107,10 @@ class RobustnessReport:
         if "long" in self.runs and self.runs["long"]:
             r = self.runs["long"][0][1]
             out["long"] = {"cycles": r.cycles, "ratio": _finite(r.ratio), "fell": r.fell,
-                           "yaw_deg": _finite(math.degrees(r.yaw)), "reason": r.reason}
+                           "yaw_deg": _finite(math.degrees(r.yaw)), "reason": r.reason,
+                           "static_ok": r.static_ok, "static_reason": r.static_reason,
+                           "flight": _finite(r.flight),
+                           "outside_support": _finite(r.outside_support)}
         return out
 
     def format(self) -> str:
@@ -106,6 +128,10 @@ class RobustnessReport:
                 f"{q.get('p50', 0):.3f} p90 {q.get('p90', 0):.3f}"
                 + (f"; spread (p90-p10)/p50 {b['spread']:.0%}" if b.get("spread") is not None
                    else ""))
+            lines.append(f"         static walking: {b['static_failures']} of {b['runs']} runs "
+                         f"break the rule; flight median {_pct(b['flight_median'])}, CG "
+                         f"outside the loaded support median "
+                         f"{_pct(b['outside_support_median'])}")
             if b.get("failed") and name == "fixed":
                 lines.append("         below 70 %: " + ", ".join(b["failed"]))
         if "long" in d:
@@ -113,12 +139,18 @@ class RobustnessReport:
             lines.append(f"  long   {lo['cycles']} cycles: "
                          + ("FELL" if lo["fell"] else f"{lo['ratio']:.0%} of the model's speed")
                          + f", yaw {lo['yaw_deg']:+.0f}°" + (f" [{lo['reason']}]"
-                                                             if lo["reason"] else ""))
+                                                             if lo["reason"] else "")
+                         + (f"; static walking FAILED: {lo['static_reason']}"
+                            if not lo["static_ok"] else ""))
         return "\n".join(lines)
 
 
 def _finite(v: float) -> float | None:
     return v if math.isfinite(v) else None
+
+
+def _pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.1%}"
 
 
 def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, random: int = 32,

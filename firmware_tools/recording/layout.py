@@ -5,7 +5,9 @@ series per tile, with titles cut short. A run, a simulation or a physics check o
 as: the robot in 3D in the world frame (the body's pose and path, legs, feet, CG,
 support; on the physics also MuJoCo's contacts and their normal forces) beside one
 plot per leg holding the setpoints and feedback of its three joints together, the
-events table, and the stability distance (and on the physics the joint torques); an
+events table, and the stability distance (and on the physics the CG's distance to the
+loaded feet's support beside it, the joint torques, and the loaded feet with each foot's
+normal force: where the robot flies); an
 optimisation as one plot of best-so-far, the 5 best and the mean. The time panel opens
 on the ``time`` timeline, which holds the whole run (start-pose move and stop too),
 at its end (the plots whole; scrub back from there).
@@ -20,6 +22,7 @@ from firmware_tools import LEGS
 ROBOT_VIEW = "robot in the world: body pose and path, feet, CG, support"
 PHYSICS_ROBOT_VIEW = ROBOT_VIEW + ", MuJoCo contacts and normal forces"
 TORQUE_VIEW = "joint torques, MuJoCo (N·m)"
+CONTACT_VIEW = "MuJoCo: feet loaded (count, 1/0 per foot), floor normal force per foot (N)"
 
 
 def leg_view_name(leg: str, with_feedback: bool = True) -> str:
@@ -54,7 +57,9 @@ def run_blueprint(with_feedback: bool = True, physics: bool = False) -> Any:
     shares = [3, 2, 1]
     if physics:
         below.append(rrb.TimeSeriesView(origin="/torques", name=TORQUE_VIEW, plot_legend=legend))
-        shares = [3, 2, 1, 1]
+        below.append(rrb.TimeSeriesView(origin="/contact", name=CONTACT_VIEW,
+                                        plot_legend=legend))
+        shares = [3, 2, 1, 1, 1]
     left = rrb.Vertical(robot, *below, row_shares=shares)
     return rrb.Blueprint(rrb.Horizontal(left, rrb.Vertical(*legs), column_shares=[3, 2]),
                          rrb.TimePanel(state="collapsed", timeline="time", play_state="following"),

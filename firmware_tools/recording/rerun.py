@@ -15,6 +15,13 @@ Timelines: ``time`` (seconds, a duration: the whole run, from the pre-flight on)
 - ``world/path/{n}`` the body's path so far (line strips, in pieces), and on the
   physics: ``world/contacts`` (MuJoCo's contact points), ``world/contact_forces``
   (their normal forces, arrows of 1 cm per N) and ``torques/{LEG}/{q1,q2,q3}`` (N·m);
+  the static-walking sample of each gait tick (physics/support.py): ``contact/loaded``
+  (feet loaded, 0-4), ``contact/force/{LEG}`` (the floor's normal force on each foot,
+  N), ``contact/loaded/{LEG}`` (1 loaded, 0 not), ``stability/loaded_support`` (the CG's
+  signed distance to the loaded feet's support, m, negative inside; none with no foot
+  loaded), ``world/support/polygon`` (the loaded feet's outline on the floor) and
+  ``world/support/cg`` (the CG's ground projection: red outside the support by more
+  than d_zs, or in flight);
 - ``events`` text log: the start-pose move, lift-off, touch-down, cycle ends, the
   stop, faults;
 - ``optimiser/best/{1..5}``, ``optimiser/mean`` on the ``generation`` timeline.
@@ -248,6 +255,7 @@ class RunRecorder:
         self.events: list[tuple[float, str, str]] = []
         self._closed = False
         self._world: tuple | None = None  # the physics state for the next tick / motion
+        self._support: tuple | None = None  # the static-walking sample for the next tick
         self._mbuf: list[tuple] = []  # ticks outside the gait, buffered
         # the worker's state: the integrated pose, the last row's feet, the path
         self._pose = (0.0, 0.0, 0.0)
@@ -272,6 +280,16 @@ class RunRecorder:
                 if physics:
                     rec.log(f"torques/{leg}/{j}", rr.SeriesLines(names=f"{leg} {j} torque"),
                             static=True)
+        if physics:  # the static-walking series' names (physics/support.py)
+            rec.log("contact/loaded", rr.SeriesLines(names="feet loaded", widths=[2.0]),
+                    static=True)
+            for leg in LEGS:
+                rec.log(f"contact/force/{leg}", rr.SeriesLines(names=f"{leg} normal force (N)"),
+                        static=True)
+                rec.log(f"contact/loaded/{leg}", rr.SeriesLines(names=f"{leg} loaded"),
+                        static=True)
+            rec.log("stability/loaded_support", rr.SeriesLines(
+                names="CG to the loaded feet's support, MuJoCo (m, < 0 inside)"), static=True)
 
     # ------------------------------------------------------------ from the loop
     def physics(self, t: float, position: np.ndarray, quaternion: np.ndarray,
@@ -284,13 +302,26 @@ class RunRecorder:
                        np.array(forces, dtype=float).reshape(-1, 3),
                        np.array(torques, dtype=float).reshape(4, 3))
 
+    def support(self, t: float, forces: np.ndarray, loaded: np.ndarray, distance: float,
+                feet: np.ndarray, cg: np.ndarray) -> None:
+        """The static-walking sample for the next :meth:`tick` (physics/support.py): the
+        floor's normal force on each foot (4,) N, which feet are loaded (4,), the CG's
+        signed distance to their support (m; ``inf`` with none), the feet (4, 3) and the
+        CG (3,) in the world."""
+        self._support = (np.array(forces, dtype=float).reshape(4),
+                         np.array(loaded, dtype=bool).reshape(4), float(distance),
+                         np.array(feet, dtype=float).reshape(4, 3),
+                         np.array(cg, dtype=float).reshape(3))
+
     def tick(self, tick: int, t: float, setpoint: np.ndarray, feedback: np.ndarray | None,
              grounded: np.ndarray, targets: np.ndarray) -> None:
         world, self._world = self._world, None
+        support, self._support = self._support, None
         if self._mbuf:
             self._flush_motion()
         self._buf.append((tick, t, setpoint.copy(),
-                          None if feedback is None else feedback.copy(), grounded.copy(), world))
+                          None if feedback is None else feedback.copy(), grounded.copy(), world,
+                          support))
         self.ticks += 1
         if len(self._buf) >= self._interval_ticks:
             self._queue.put(self._buf)
@@ -496,6 +527,37 @@ class RunRecorder:
             rec.send_columns("robot", indexes=idx, columns=rr.Transform3D.columns(
                 translation=pos, quaternion=_yaw_quat(body[:, 3])))
         self._send_path(times, ticks, pos)
+        supports = [b[6] for b in batch]
+        if all(sp_ is not None for sp_ in supports):
+            self._send_support(idx, supports)
+
+    def _send_support(self, idx: list, rows: list[tuple]) -> None:
+        """The static-walking samples of a batch of gait ticks (see the module docstring)."""
+        rr, rec = self.rr, self.rec
+        n = len(rows)
+        forces = np.array([r[0] for r in rows])  # (N, 4)
+        loaded = np.array([r[1] for r in rows], dtype=bool)
+        dist = np.array([r[2] for r in rows])
+        rec.send_columns("contact/loaded", indexes=idx, columns=rr.Scalars.columns(
+            scalars=loaded.sum(axis=1).astype(float)))
+        for i, leg in enumerate(LEGS):
+            rec.send_columns(f"contact/force/{leg}", indexes=idx,
+                             columns=rr.Scalars.columns(scalars=forces[:, i]))
+            rec.send_columns(f"contact/loaded/{leg}", indexes=idx,
+                             columns=rr.Scalars.columns(scalars=loaded[:, i].astype(float)))
+        rec.send_columns("stability/loaded_support", indexes=idx, columns=rr.Scalars.columns(
+            scalars=np.where(np.isfinite(dist), dist, np.nan)))
+        strips = []
+        for r in rows:
+            strip = _support_strip(r[3], r[1])
+            strips.append(strip * [1.0, 1.0, 0.0] if len(strip) else strip)
+        rec.send_columns("world/support/polygon", indexes=idx,
+                         columns=rr.LineStrips3D.columns(strips=strips).partition([1] * n))
+        cg = np.array([r[4] for r in rows]) * [1.0, 1.0, 0.0]
+        out = ~(dist <= self.robot.d_zs)  # outside, or no foot loaded (inf)
+        rec.send_columns("world/support/cg", indexes=idx, columns=rr.Points3D.columns(
+            positions=cg, radii=np.full(n, 0.006),
+            colors=np.where(out[:, None], [230, 30, 30, 255], [40, 200, 80, 255])))
 
 
 def _support_strip(feet: np.ndarray, grounded: np.ndarray) -> np.ndarray:

@@ -183,8 +183,15 @@ def stored_robustness(gait: GaitTable) -> Robustness | None:
         raise UploadRefused(f"{where}: {field}.random.runs: must be a whole number >= 1, got "
                             f"{describe_value(runs)}; make it again: {again}")
     s70, s50 = fraction("success_70"), fraction("success_50")
+    static = rnd.get("static_failures")
+    if isinstance(static, bool) or not isinstance(static, int) or not 0 <= static <= runs:
+        what = "missing: the report predates the static-walking rule (SPEC §6c), so its " \
+            "success does not count flight or the CG off its support" if static is None \
+            else f"must be a whole number in [0, {runs}], got {describe_value(static)}"
+        raise UploadRefused(f"{where}: {field}.random.static_failures: {what}; make it "
+                            f"again: {again} (or upload --force)")
     parts = [f"random {runs} robots: success {s70:.0%} at 70 % of the model's speed "
-             f"({s50:.0%} at 50 %)"]
+             f"({s50:.0%} at 50 %), {static} static-walking failures"]
     q = rnd.get("speed_quantiles")
     if isinstance(q, dict) and all(isinstance(q.get(k), int | float) for k in ("p10", "p50",
                                                                               "p90")):
