@@ -23,7 +23,10 @@ from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, ran
 from firmware_tools.sim.reference import nominal_stance_steps, simulate  # noqa: E402
 
 FIGURES = ("time", "cycle_time", "model_cycle_time", "distance", "drift", "yaw", "speed",
-           "model_speed", "ratio", "max_roll", "max_pitch", "max_slip")
+           "model_speed", "ratio", "max_roll", "max_pitch", "max_slip",
+           # static walking (physics/support.py), sampled on the same ticks by both
+           "loaded_0", "loaded_1", "loaded_2", "loaded_3", "loaded_4", "flight",
+           "outside_support", "longest_flight")
 TOL = 1e-9
 
 
@@ -74,6 +77,7 @@ def _same_run(gait, robot, cycles, pert):
     assert got_summary.exit_code == ref_summary.exit_code, where
     assert got.fell == ref.fell and got.reason == ref.reason, where
     assert got.cycles == ref.cycles, where
+    assert got.static_ok == ref.static_ok and got.static_reason == ref.static_reason, where
     for name in FIGURES:
         a, b = getattr(ref, name), getattr(got, name)
         assert (math.isnan(a) and math.isnan(b)) or abs(a - b) <= TOL, (where, name, a, b)
@@ -83,8 +87,11 @@ def _same_run(gait, robot, cycles, pert):
 def test_fast_evaluator_matches_the_runtime_on_50_gaits_and_several_robots(robot, gaits,
                                                                            draws):
     outcomes = {"completed": 0, "fell": 0, "tracking": 0, "livelock": 0, "other fault": 0}
+    static = {"ok": 0, "failed": 0}
     for i, gait in enumerate(gaits):
         ref, summary = _same_run(gait, robot, 2, draws[i % len(draws)])
+        if math.isfinite(ref.flight):
+            static["ok" if ref.static_ok else "failed"] += 1
         if ref.fell:
             outcomes["fell"] += 1
         elif summary.exit_code == 0:
@@ -99,6 +106,7 @@ def test_fast_evaluator_matches_the_runtime_on_50_gaits_and_several_robots(robot
     assert outcomes["completed"] >= 8, outcomes
     assert outcomes["fell"] >= 3, outcomes
     assert outcomes["tracking"] >= 3 and outcomes["livelock"] >= 1, outcomes
+    assert static["failed"] >= 8, static  # (a verdict that passes: the standing test below)
 
 
 def test_fast_evaluator_matches_the_runtime_on_longer_runs(robot, gaits, draws):
@@ -107,6 +115,18 @@ def test_fast_evaluator_matches_the_runtime_on_longer_runs(robot, gaits, draws):
         ref, summary = _same_run(gait, robot, 6, pert)
         done.append(summary.exit_code == 0 and ref.cycles == 6 and not ref.fell)
     assert done[0]  # the nominal trot walks its six cycles
+
+
+def test_a_standing_robots_static_figures_are_the_runtimes(robot, gaits):
+    """The static-walking figures and a verdict that passes (four feet down throughout)."""
+    from firmware_tools.model.engine import GaitEngine
+
+    g = gaits[0]
+    start = g.waypoints[np.arange(4), GaitEngine(g.rp, g.sync).start_indices()]
+    stand = g.with_waypoints(np.repeat(start[:, None, :], g.waypoints.shape[1], axis=1),
+                             name="standing")
+    ref, _ = _same_run(stand, robot, 3, NOMINAL)
+    assert ref.static_ok and ref.loaded_4 == 1.0
 
 
 def test_the_model_pass_is_the_reference_simulator(robot, gaits):
@@ -205,6 +225,7 @@ def test_without_feasibility_the_run_is_the_same(robot, gaits, draws):
     a, b = full.to_dict(), lean.to_dict()
     assert {k: v for k, v in a.items() if k not in RESULT_FIELDS} == \
         {k: v for k, v in b.items() if k not in RESULT_FIELDS}
+    assert math.isfinite(lean.flight) and lean.flight == full.flight  # measured in both
 
 
 def test_threads_of_one_process_do_not_share_a_model(robot, gaits):

@@ -6,11 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip("mujoco")
 
 from firmware_tools.model import kinematics  # noqa: E402
 from firmware_tools.model.gait import load_gait  # noqa: E402
+from firmware_tools.model.robot import robot_from_dict  # noqa: E402
 from firmware_tools.physics.check import physics_check  # noqa: E402
 from firmware_tools.physics.model import PhysicsModel  # noqa: E402
 
@@ -60,9 +62,20 @@ def test_physics_fitness_is_the_model_speed_the_physics_confirms(robot, trot_rot
     got = score(np.stack([w, w]))
     ev = simulate(trot_rotation, robot, fitness="grounded")
     phys = physics_check(trot_rotation, robot, cycles=3)
-    want = (min(ev.speed, phys.speed / PHYSICS_RATIO)
+    # a run that breaks the static-walking rule (SPEC §6c) confirms no speed at all
+    v_phys = phys.speed if phys.static_ok else 0.0
+    want = (min(ev.speed, v_phys / PHYSICS_RATIO)
             - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score))
     assert got[0] == got[1] == pytest.approx(want, abs=1e-12)
+    # the same under bounds the run meets: the speed the physics measured
+    data = yaml.safe_load(robot.source.read_text())
+    data["physics"] = {"max_flight": 1.0, "max_outside_support": 1.0}
+    lax = robot_from_dict(data, robot.source)
+    got = scorer(trot_rotation.rp, lax, "rotation", "physics", workers=1,
+                 template=trot_rotation, physics_cycles=3)(w[None])
+    want = (min(ev.speed, phys.speed / PHYSICS_RATIO)
+            - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score))
+    assert got[0] == pytest.approx(want, abs=1e-12) and phys.speed > 0
     # A gait the model rates highly (valid, no penalty, 0.60 m/s: six times the trot) that
     # falls in the physics: the grounded-fitness optimum (CMA-ES, 150,000 evaluations, seed
     # 0; as shipped before the physics check, remade for v_m 3). It scores -inf.

@@ -321,6 +321,66 @@ def test_physics_log_has_mujocos_body_contacts_and_torques(tmp_path, robot, name
         assert np.abs(scalar_series(data[f"/torques/{leg}/q2"])[1]).max() > 0.05
 
 
+def test_physics_log_shows_where_it_flies(tmp_path, robot):
+    """Per gait tick: the loaded feet (count and per foot), each foot's normal force and
+    the CG's distance to the loaded support; read back, they give the result's figures."""
+    from firmware_tools import LEGS
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.physics.check import physics_run
+    from firmware_tools.physics.model import PhysicsModel
+    from firmware_tools.physics.support import load_threshold
+    from firmware_tools.recording.layout import CONTACT_VIEW
+    from firmware_tools.recording.rerun import blueprint_views, component_series
+
+    gait = load_gait(GAITS / "sprint.yaml", robot)
+    log = tmp_path / "p.rrd"
+    rec = RunRecorder(log, robot, gait, 200.0, physics=True)
+    try:
+        res, summary = physics_run(gait, robot, cycles=3, recorder=rec)
+    finally:
+        rec.close()
+    data = read_rrd(log)
+    assert CONTACT_VIEW in blueprint_views(log)
+    ticks, count = scalar_series(data["/contact/loaded"])
+    assert list(ticks) == list(range(1, summary.ticks + 1))
+    # the result counts the ticks up to the one that completes the last cycle asked for
+    end = [tick for tick, e in summary.events if e.describe() == "cycle complete"][2]
+    n = end  # ticks 1 .. end
+    measured = count[:n]
+    for k in range(5):
+        assert np.mean(measured == k) == pytest.approx(getattr(res, f"loaded_{k}"), abs=1e-12)
+    assert res.flight > 0.02 and not res.static_ok  # the sprint hops: there is a flight
+    # the longest flight, from the recorded counts
+    runs, run = [], 0
+    for c in measured:
+        run = run + 1 if c == 0 else 0
+        runs.append(run)
+    assert max(runs) / 200.0 == pytest.approx(res.longest_flight, abs=1e-12)
+    # per foot: loaded exactly when its normal force is above the threshold (float32 in
+    # the file: ticks within 1e-5 N of it are not judged), and the count is their sum
+    threshold = load_threshold(PhysicsModel(robot))
+    flags = np.array([scalar_series(data[f"/contact/loaded/{leg}"])[1] for leg in LEGS]).T
+    forces = np.array([scalar_series(data[f"/contact/force/{leg}"])[1] for leg in LEGS]).T
+    assert np.array_equal(flags.sum(axis=1), count)
+    clear = np.abs(forces - threshold) > 1e-5
+    assert np.array_equal((flags > 0.5)[clear], (forces > threshold)[clear])
+    assert forces.max() > 4.0 and np.all(forces >= 0.0)
+    # the CG's distance to the loaded support: none with no foot loaded; outside by more
+    # than d_zs on the result's fraction of the ticks (within the float32 rounding)
+    _, dist = scalar_series(data["/stability/loaded_support"])
+    dist = dist[:n]
+    assert np.all(np.isnan(dist) == (measured == 0))
+    outside = np.isnan(dist) | (dist > robot.d_zs)
+    near = np.abs(dist - robot.d_zs) < 1e-6
+    assert abs(np.mean(outside) - res.outside_support) <= np.mean(near) + 1e-12
+    assert np.nanmin(dist) < 0  # inside the support sometimes (three feet down)
+    # the 3D view: the loaded feet's outline and the CG on the floor
+    _, strips = component_series(data["/world/support/polygon"], "LineStrips3D:strips")
+    assert len(strips) == summary.ticks
+    _, cg = component_series(data["/world/support/cg"], "Points3D:positions")
+    assert np.allclose(np.array([c[0] for c in cg])[:, 2], 0.0)
+
+
 @pytest.mark.parametrize("display", [None, ":999"])
 def test_replay_without_a_display_says_to_use_web(tmp_path, display):
     """No $DISPLAY / $WAYLAND_DISPLAY: refused before the viewer starts; a display that

@@ -86,13 +86,16 @@ def test_report_counts_match_its_runs(robot, trot_rotation):
     assert calls[-1][0] == calls[-1][1] == len(fixed_set()) + 3 + 2 + 1
     # the figures, computed again from the runs themselves
     runs = [r for _, r in rep.runs["random"]]
-    ok70 = [(not r.fell) and r.reason is None and r.ratio >= 0.7 for r in runs]
+    # (a run that breaks the static-walking rule, SPEC §6c, fails and makes no speed)
+    ok70 = [(not r.fell) and r.reason is None and r.static_ok and r.ratio >= 0.7
+            for r in runs]
     assert d["random"]["success_70"] == pytest.approx(sum(ok70) / 3)
     assert [succeeded(r, 0.7) for r in runs] == ok70
-    speeds = sorted(0.0 if (r.fell or r.reason) else r.speed for r in runs)
+    assert d["random"]["static_failures"] == sum(not r.static_ok for r in runs)
+    speeds = sorted(0.0 if (r.fell or r.reason or not r.static_ok) else r.speed for r in runs)
     assert d["random"]["speed_quantiles"]["p50"] == pytest.approx(speeds[1])
-    assert [real_speed(r) for r in runs] == [0.0 if (r.fell or r.reason) else r.speed
-                                             for r in runs]
+    assert [real_speed(r) for r in runs] == [
+        0.0 if (r.fell or r.reason or not r.static_ok) else r.speed for r in runs]
     assert math.isfinite(d["fixed"]["speed_quantiles"]["p90"])
     assert "robustness of 'trot-rotation'" in rep.format()
 

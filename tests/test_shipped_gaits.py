@@ -42,8 +42,14 @@ def test_shipped_gait_physics_is_what_the_file_says(robot, event):
     # relative (1e-12 absolute near zero), flags and texts exactly.
     stored = gait.evaluation["physics"]
     got = res.to_dict()
-    assert set(got) == set(stored)
-    for key, value in got.items():
+    # The static-walking figures (issue 18) came after the files were made: a file may
+    # lack them (until the gaits are remade, issue 18 item 3), never have others.
+    from firmware_tools.physics.support import RESULT_FIELDS
+
+    assert set(stored) <= set(got)
+    assert set(got) - set(stored) <= {*RESULT_FIELDS, "static_ok", "static_reason"}
+    for key in set(stored):
+        value = got[key]
         if isinstance(value, float) and not isinstance(stored[key], bool):
             assert value == pytest.approx(stored[key], rel=1e-9, abs=1e-12), key
         else:

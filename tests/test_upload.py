@@ -131,8 +131,8 @@ def with_report(tmp, robot, success=0.75, runs=8, name="rob", **changes):
     gait = load_gait(GAITS / "trot-rotation.yaml", robot)
     rep = {"cycles": 20, "seed": 1, "motion_sha256": motion_sha256(gait),
            "random": {"runs": runs, "success_50": 1.0, "success_70": success, "falls": 0,
-                      "faults": 0, "speed_quantiles": {"p10": 0.41, "p20": 0.43, "p50": 0.47,
-                                                       "p90": 0.5}},
+                      "faults": 0, "static_failures": 0,
+                      "speed_quantiles": {"p10": 0.41, "p20": 0.43, "p50": 0.47, "p90": 0.5}},
            "fixed": {"runs": 17, "success_70": 0.5},
            "long": {"cycles": 60, "ratio": 0.81, "fell": False, "yaw_deg": 2.0,
                     "reason": None}}
@@ -176,7 +176,8 @@ def test_installs_a_gait_at_the_threshold_and_prints_its_robustness(setup, robot
     assert res.returncode == 0, res.stderr
     assert "installed 'rob'" in res.stdout and res.stderr == ""
     line = res.stdout.strip().splitlines()[-1]
-    for words in ("random 8 robots: success 62% at 70 % of the model's speed (100% at 50 %)",
+    for words in ("random 8 robots: success 62% at 70 % of the model's speed (100% at 50 %), "
+                  "0 static-walking failures",
                   "speed p10 0.410 p50 0.470 p90 0.500 m/s", "fixed set 50%",
                   "60-cycle run 81%"):
         assert words in line, line
@@ -215,6 +216,24 @@ def test_refuses_a_report_made_for_other_waypoints(setup, robot):
 ])
 def test_refuses_a_damaged_report_naming_the_field(setup, robot, changes, words):
     refused(setup, with_report(setup[0], robot, **changes), words)
+
+
+def test_refuses_a_report_from_before_the_static_walking_rule(setup, robot):
+    """A stored report without the static-walking figures counted success without that
+    rule (SPEC §6c): refused in one line saying how to make it again, or --force."""
+    rnd = {"runs": 8, "success_50": 1.0, "success_70": 1.0, "falls": 0, "faults": 0}
+    path = with_report(setup[0], robot, random=rnd)
+    refused(setup, path, "evaluation.robustness.random.static_failures: missing: the report "
+            "predates the static-walking rule (SPEC §6c)")
+    refused(setup, path, f"make it again: `firmware-tools robustness {path} --write` (or "
+            "upload --force)")
+    refused(setup, with_report(setup[0], robot, name="rob9",
+                               random={**rnd, "static_failures": 9}),
+            "evaluation.robustness.random.static_failures: must be a whole number in [0, 8]")
+    tmp, cal, store = setup
+    res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store), "--force")
+    assert res.returncode == 0, res.stderr
+    assert "static_failures: missing" in res.stderr
 
 
 @pytest.mark.parametrize("value", ["2", "-0.1", "seventy", "nan", "120%"])

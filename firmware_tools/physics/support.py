@@ -85,9 +85,10 @@ def support_distance(px: float, py: float, x: np.ndarray, y: np.ndarray,
     Why this form: outside a convex hull the nearest point lies on a segment between two
     of its points, and a segment between two of them never lies outside it, so the
     smallest distance over all pairs is the distance to the hull; the point is inside
-    when it lies strictly inside one of the points' triangles (the hull is their union),
-    and then its distance to the boundary is the smallest over the hull's edges (pairs
-    with every other point on one side)."""
+    when it lies in one of the points' triangles of non-zero area (the hull is their
+    union; on a triangle's edge counts, as the centre of four feet lies on two
+    diagonals), and then its distance to the boundary is the smallest over the hull's
+    edges (pairs with every other point on one side)."""
     idx = np.empty(4, np.int64)
     n = 0
     for leg in range(4):
@@ -106,18 +107,20 @@ def support_distance(px: float, py: float, x: np.ndarray, y: np.ndarray,
             dd = _segment_distance(px, py, x[a], y[a], x[b], y[b])
             if dd < best:
                 best = dd
-    if n == 2 or best == 0.0:
+    if n == 2:
         return best
     inside = False
     for i in range(n):
         for j in range(i + 1, n):
             for k in range(j + 1, n):
                 a, b, c = idx[i], idx[j], idx[k]
+                if _cross(x[a], y[a], x[b], y[b], x[c], y[c]) == 0.0:
+                    continue  # collinear: no area
                 c1 = _cross(x[a], y[a], x[b], y[b], px, py)
                 c2 = _cross(x[b], y[b], x[c], y[c], px, py)
                 c3 = _cross(x[c], y[c], x[a], y[a], px, py)
-                if (c1 > 0.0 and c2 > 0.0 and c3 > 0.0) or (c1 < 0.0 and c2 < 0.0
-                                                            and c3 < 0.0):
+                if (c1 >= 0.0 and c2 >= 0.0 and c3 >= 0.0) or (c1 <= 0.0 and c2 <= 0.0
+                                                               and c3 <= 0.0):
                     inside = True
     if not inside:
         return best
