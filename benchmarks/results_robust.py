@@ -61,9 +61,25 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
     kp_speeds = np.array([real_speed(r) for r in kp_res])
     kp_med = float(np.median(kp_speeds))
     lo, hi = (float(np.quantile(kp_speeds, q)) for q in (0.1, 0.9))
+    def med(key: str) -> float:
+        vals = [getattr(r, key) for r in held_res if math.isfinite(getattr(r, key))]
+        return float(np.median(vals)) if vals else math.nan
+
+    def dynamic_ok(r) -> bool:  # issue 13's success, without the static rule of issue 18
+        return (not r.fell and r.reason is None and math.isfinite(r.ratio)
+                and r.ratio >= BAR)
+
     return {
         "name": name, "event": gait.event,
         "success": float(np.mean([succeeded(r, BAR) for r in held_res])),
+        "success_dynamic": float(np.mean([dynamic_ok(r) for r in held_res])),
+        "static_failures": int(sum(not r.static_ok for r in held_res)),
+        "loaded": [med(f"loaded_{i}") for i in range(5)],
+        "flight": med("flight"), "outside": med("outside_support"),
+        "longest_flight": max((r.longest_flight for r in held_res
+                               if math.isfinite(r.longest_flight)), default=math.nan),
+        "median_dynamic": float(np.median([r.speed if dynamic_ok(r) else 0.0
+                                           for r in held_res])),
         "falls": int(sum(r.fell for r in held_res)),
         "faults": int(sum(r.reason is not None and not r.fell for r in held_res)),
         "median": float(np.median(speeds)), "p20": float(np.quantile(speeds, 0.2)),
@@ -87,18 +103,38 @@ def table(rows: list[dict], robots: int, cycles: int) -> str:
            "90th percentile from the median, over the median. Long run: 60 cycles, nominal "
            "robot.",
            "",
-           "| gait | event | success | falls / faults | median speed | p20 | model speed | "
-           "kp scan median | kp spread | 60 cycles: yaw, ratio |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "Success also asks for static walking (SPEC §6c: no foot loaded at most 2 % of "
+           "the ticks, the CG more than `d_zs` outside the loaded feet's support at most 5 %); "
+           "*dynamic* success is issue 13's alone (no fall, no fault, 70 % of the model's "
+           "speed), its median speed counting only those. The model's speed is its speed at "
+           "the steady period (docs/DECISIONS.md).",
+           "",
+           "| gait | event | success | dynamic success | falls / faults / static failures | "
+           "median speed | dynamic median | p20 | model speed | kp scan median | kp spread "
+           "| 60 cycles: yaw, ratio |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         u = unit.get(r["event"], "")
         long = ("fell" if r["long_fell"] else f"{r['long_yaw']:+.1f}°, {r['long_ratio']:.0%}")
         if r["long_reason"] and not r["long_fell"]:
             long += f" ({r['long_reason']})"
-        out.append(f"| {r['name']} | {r['event']} | {r['success']:.0%} | {r['falls']} / "
-                   f"{r['faults']} | {r['median']:.4f} {u} | {r['p20']:.4f} | "
+        out.append(f"| {r['name']} | {r['event']} | {r['success']:.0%} | "
+                   f"{r['success_dynamic']:.0%} | {r['falls']} / {r['faults']} / "
+                   f"{r['static_failures']} | {r['median']:.4f} {u} | "
+                   f"{r['median_dynamic']:.4f} | {r['p20']:.4f} | "
                    f"{r['model']:.4f} | {r['kp_median']:.4f} | ±{r['kp_spread']:.0%} | "
                    f"{long} |")
+    out += ["", "**How they meet the ground** (issue 18; medians over the same held-out "
+            "robots, fractions of the gait's control ticks; a foot is loaded above 5 % of a "
+            "quarter of the robot's weight):", "",
+            "| gait | 0 feet loaded (flight) | 1 | 2 | 3 | 4 | CG outside the loaded support "
+            "| longest flight (worst robot) | static failures |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ld = r["loaded"]
+        out.append(f"| {r['name']} | {ld[0]:.1%} | {ld[1]:.1%} | {ld[2]:.1%} | {ld[3]:.1%} | "
+                   f"{ld[4]:.1%} | {r['outside']:.1%} | {r['longest_flight'] * 1000:.0f} ms | "
+                   f"{r['static_failures']} / {robots} |")
     return "\n".join(out)
 
 

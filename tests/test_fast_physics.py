@@ -126,7 +126,9 @@ def test_a_standing_robots_static_figures_are_the_runtimes(robot, gaits):
     start = g.waypoints[np.arange(4), GaitEngine(g.rp, g.sync).start_indices()]
     stand = g.with_waypoints(np.repeat(start[:, None, :], g.waypoints.shape[1], axis=1),
                              name="standing")
-    ref, _ = _same_run(stand, robot, 3, NOMINAL)
+    from tests.test_static_walking import without_feedforward
+
+    ref, _ = _same_run(stand, without_feedforward(robot), 3, NOMINAL)  # four feet carry it
     assert ref.static_ok and ref.loaded_4 == 1.0
 
 

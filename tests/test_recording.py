@@ -373,7 +373,8 @@ def test_physics_log_shows_where_it_flies(tmp_path, robot):
     outside = np.isnan(dist) | (dist > robot.d_zs)
     near = np.abs(dist - robot.d_zs) < 1e-6
     assert abs(np.mean(outside) - res.outside_support) <= np.mean(near) + 1e-12
-    assert np.nanmin(dist) < 0  # inside the support sometimes (three feet down)
+    # within d_zs of the support at times, outside it at others: both are in the file
+    assert np.nanmin(dist) < robot.d_zs and np.any(outside)
     # the 3D view: the loaded feet's outline and the CG on the floor
     _, strips = component_series(data["/world/support/polygon"], "LineStrips3D:strips")
     assert len(strips) == summary.ticks

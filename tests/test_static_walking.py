@@ -192,10 +192,22 @@ def _standing(gait):
     return gait.with_waypoints(w, name="standing")
 
 
+def without_feedforward(robot):
+    """The robot with no stance feed-forward: a standing "gait" keeps its four feet down
+    while the engine believes a group in the air, whose share the feed-forward would
+    shift onto the other two (model/load.py)."""
+    import dataclasses
+
+    extra = dict(robot.extra)
+    extra["actuator"] = {**extra.get("actuator", {}), "stance_feedforward": 0.0}
+    return dataclasses.replace(robot, extra=extra)
+
+
 def test_a_standing_robot_has_four_feet_loaded_and_the_cg_inside(robot, trot_sprint):
     from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.fast import fast_check
 
+    robot = without_feedforward(robot)
     stand = _standing(trot_sprint)
     res, summary = physics_run(stand, robot, cycles=20)
     assert summary.exit_code == 0 and not res.fell

@@ -48,6 +48,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    "plausible robots, the same for every candidate; a fall or fault is 0)")
     p.add_argument("--robots", type=int, default=8,
                    help="--fitness robust: random plausible robots per candidate (8)")
+    p.add_argument("--static", choices=("zero", "graded"), default="zero",
+                   help="--fitness robust: a robot on which the gait breaks the static-walking "
+                   "rule (SPEC §6c) scores zero (default, the rule) or graded: its speed "
+                   "times (bound / figure)^2, which gives a search a slope towards static "
+                   "walking while every candidate breaks it")
     p.add_argument("--quantile", type=float, default=0.2,
                    help="--fitness robust: the quantile of the speeds that scores (0.2)")
     p.add_argument("--recheck", type=int, default=32,
@@ -204,7 +209,8 @@ def run(args: argparse.Namespace) -> int:
                           workers=args.workers, on_generation=progress, template=start,
                           physics_cycles=args.physics_cycles, sync=args.sync,
                           executor=executor if physical else None,
-                          robust=RobustOptions(args.robots, args.quantile, args.seed),
+                          robust=RobustOptions(args.robots, args.quantile, args.seed,
+                                               args.static),
                           evaluator=args.evaluator)
     finally:
         executor.close()
@@ -228,6 +234,7 @@ def run(args: argparse.Namespace) -> int:
             "physics_cycles": args.physics_cycles if physical else None,
             "robots": args.robots if args.fitness == "robust" else None,
             "quantile": args.quantile if args.fitness == "robust" else None,
+            "static": args.static if args.fitness == "robust" else None,
             "population": opt.population,
             "generations": generations,
             "budget": args.budget,

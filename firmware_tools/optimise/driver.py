@@ -59,6 +59,9 @@ class RobustOptions:
     robots: int = 8
     quantile: float = 0.2
     seed: int = 0
+    #: A draw that breaks the static-walking rule (SPEC §6c) scores ``zero`` (the rule) or
+    #: ``graded``: its speed times (bound / figure)² (physics/robustness.py graded_speed).
+    static: str = "zero"
 
 
 def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: str,
@@ -122,10 +125,11 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
     from firmware_tools.optimise.executors import make_executor
     from firmware_tools.physics.check import check_function
     from firmware_tools.physics.perturb import random_set
-    from firmware_tools.physics.robustness import real_speed
+    from firmware_tools.physics.robustness import graded_speed, real_speed
 
     tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
     robots = random_set(robot, opts.robots, opts.seed)
+    bounds = robot.static_bounds
     run = executor or make_executor(None, workers)
     check_one = check_function(evaluator, feasibility=False)  # only the speed is scored
 
@@ -134,7 +138,12 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
         todo = np.flatnonzero(np.isfinite(ev.score))
         jobs = [(tmpl.with_waypoints(cands[i]), robot, physics_cycles, 200.0, p)
                 for i in todo for p in robots]
-        speeds = np.array([real_speed(r) for r in run.map(check_one, jobs)])
+        results = run.map(check_one, jobs)
+        if opts.static == "graded":
+            speeds = np.array([graded_speed(r, bounds.max_flight, bounds.max_outside_support)
+                               for r in results])
+        else:
+            speeds = np.array([real_speed(r) for r in results])
         speeds = speeds.reshape(len(todo), len(robots))
         out = np.full(len(cands), -np.inf)
         for row, i in enumerate(todo):

@@ -35,6 +35,24 @@ def real_speed(r: PhysicsResult) -> float:
     return r.speed
 
 
+def graded_speed(r: PhysicsResult, max_flight: float, max_outside: float) -> float:
+    """What a search scores a run with ``--static graded``: :func:`real_speed`, except that
+    a run that only breaks the static-walking rule keeps its speed times
+    ``(bound / figure)²`` for each figure over its bound. Counting it as zero leaves the
+    search no slope while every candidate breaks it (the two-group trots do on every robot,
+    docs/RESULTS.md); the report, the success figures and upload's gate still count it a
+    failure."""
+    if r.fell or r.reason is not None or not math.isfinite(r.speed):
+        return 0.0
+    if r.static_ok:
+        return r.speed
+    factor = 1.0
+    for figure, bound in ((r.flight, max_flight), (r.outside_support, max_outside)):
+        if math.isfinite(figure) and figure > bound:
+            factor *= (bound / figure) ** 2 if figure > 0 else 1.0
+    return r.speed * factor
+
+
 def _feasibility(res: list[PhysicsResult]) -> dict[str, float | None]:
     """The runs' feasibility figures (physics/feasibility.py): the worst over the runs of
     the peaks, the median of the typical ones."""
