@@ -62,8 +62,12 @@ gaits: $(STAMP)
 # Remake the shipped optimised gaits as they were made for the physical servo (v_m 3), from
 # the former shipped gaits' waypoints re-recorded for this robot (gaits/stage0/E.yaml): a
 # grounded pass, then the physics fitness (symmetric, CMA-ES, seed 0) at 6 and at 20 cycles.
-# Each stage's command is in its gait file's provenance. About 15 minutes on 2 cores with
-# the fast evaluator. (Issue 13 item 5 still asks for them remade on the robust fitness.)
+# Then the robust fitness (issue 13: the 20th percentile of the speed over 8 random robots,
+# a fall or fault counting 0; --static ignore: issue 18's static-walking rule, which no
+# two-group gait meets on random robots, docs/RESULTS.md, is left to the report). Each
+# stage's command is in its gait file's provenance. About 30 minutes on 2 cores with the
+# fast evaluator. The stored gaits' stages ran before the stance feed-forward except the
+# last (robust) one, which ran from the then-shipped gaits (gaits/stage3/*-physics20.yaml).
 OPT = $(VENV)/bin/firmware-tools optimise --symmetric --seed 0 --quiet
 shipped-gaits: $(STAMP)
 	$(OPT) --event rotation --fitness grounded --budget 5000 --sigma0 0.002 \
@@ -71,7 +75,10 @@ shipped-gaits: $(STAMP)
 	$(OPT) --event rotation --fitness physics --physics-cycles 6 --budget 150 --sigma0 0.003 \
 	  --from gaits/stage0/rotation-grounded.yaml --out gaits/stage1/rotation.yaml
 	$(OPT) --event rotation --fitness physics --physics-cycles 20 --budget 60 --sigma0 0.002 \
-	  --from gaits/stage1/rotation.yaml --out firmware_tools/data/rotation.yaml \
+	  --from gaits/stage1/rotation.yaml --out gaits/stage3/rotation-physics20.yaml --name rotation
+	$(OPT) --event rotation --fitness robust --static ignore --robots 8 --physics-cycles 6 \
+	  --budget 150 --sigma0 0.002 --recheck 32 --from gaits/stage3/rotation-physics20.yaml \
+	  --out firmware_tools/data/rotation.yaml --name rotation \
 	  --history gaits/rotation.history.csv --plot gaits/rotation.history.png
 	$(OPT) --event sprint --fitness grounded --budget 5000 --sigma0 0.002 \
 	  --from gaits/stage0/sprint.yaml --out gaits/stage0/sprint-grounded.yaml
@@ -86,7 +93,10 @@ shipped-gaits: $(STAMP)
 	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.002 \
 	  --from gaits/stage2/sprint-20.yaml --out gaits/stage2/sprint-20b.yaml
 	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.002 \
-	  --from gaits/stage2/sprint-20b.yaml --out firmware_tools/data/sprint.yaml --name sprint \
+	  --from gaits/stage2/sprint-20b.yaml --out gaits/stage3/sprint-physics20.yaml --name sprint
+	$(OPT) --event sprint --fitness robust --static ignore --robots 8 --physics-cycles 10 \
+	  --budget 300 --sigma0 0.002 --recheck 32 --from gaits/stage3/sprint-physics20.yaml \
+	  --out firmware_tools/data/sprint.yaml --name sprint \
 	  --history gaits/sprint.history.csv --plot gaits/sprint.history.png
 
 bench: $(STAMP)

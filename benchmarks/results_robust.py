@@ -57,17 +57,22 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
     t0 = time.perf_counter()
     res = executor.map(check_function(evaluator, feasibility=False), jobs)
     held_res, kp_res, long = res[:robots], res[robots:robots + len(kps)], res[-1]
+    def dynamic_ok(r) -> bool:  # issue 13's success, without the static rule of issue 18
+        return (not r.fell and r.reason is None and math.isfinite(r.ratio)
+                and r.ratio >= BAR)
+
+    def dynamic_speed(r) -> float:  # issue 13's speed: zero for a fall or a fault only
+        return r.speed if (not r.fell and r.reason is None and math.isfinite(r.speed)) \
+            else 0.0
+
     speeds = np.array([real_speed(r) for r in held_res])
-    kp_speeds = np.array([real_speed(r) for r in kp_res])
+    dyn = np.array([dynamic_speed(r) for r in held_res])
+    kp_speeds = np.array([dynamic_speed(r) for r in kp_res])
     kp_med = float(np.median(kp_speeds))
     lo, hi = (float(np.quantile(kp_speeds, q)) for q in (0.1, 0.9))
     def med(key: str) -> float:
         vals = [getattr(r, key) for r in held_res if math.isfinite(getattr(r, key))]
         return float(np.median(vals)) if vals else math.nan
-
-    def dynamic_ok(r) -> bool:  # issue 13's success, without the static rule of issue 18
-        return (not r.fell and r.reason is None and math.isfinite(r.ratio)
-                and r.ratio >= BAR)
 
     return {
         "name": name, "event": gait.event,
@@ -78,8 +83,7 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
         "flight": med("flight"), "outside": med("outside_support"),
         "longest_flight": max((r.longest_flight for r in held_res
                                if math.isfinite(r.longest_flight)), default=math.nan),
-        "median_dynamic": float(np.median([r.speed if dynamic_ok(r) else 0.0
-                                           for r in held_res])),
+        "median_dynamic": float(np.median(dyn)), "p20_dynamic": float(np.quantile(dyn, 0.2)),
         "falls": int(sum(r.fell for r in held_res)),
         "faults": int(sum(r.reason is not None and not r.fell for r in held_res)),
         "median": float(np.median(speeds)), "p20": float(np.quantile(speeds, 0.2)),
@@ -103,27 +107,27 @@ def table(rows: list[dict], robots: int, cycles: int) -> str:
            "90th percentile from the median, over the median. Long run: 60 cycles, nominal "
            "robot.",
            "",
-           "Success also asks for static walking (SPEC §6c: no foot loaded at most 2 % of "
-           "the ticks, the CG more than `d_zs` outside the loaded feet's support at most 5 %); "
-           "*dynamic* success is issue 13's alone (no fall, no fault, 70 % of the model's "
-           "speed), its median speed counting only those. The model's speed is its speed at "
-           "the steady period (docs/DECISIONS.md).",
+           "Issue 13's success (*dynamic*): no fall, no fault, at least 70 % of the model's "
+           "speed at its steady period (docs/DECISIONS.md); its speeds count a fall or a fault "
+           "as 0, the `run_kp` scan too. Issue 18 adds static walking (SPEC §6c: no foot "
+           "loaded at most 2 % of the ticks, the CG more than `d_zs` outside the loaded "
+           "feet's support at most 5 %): *with the static rule* counts a static failure as a "
+           "failure too (what the robustness report and upload's gate count).",
            "",
-           "| gait | event | success | dynamic success | falls / faults / static failures | "
-           "median speed | dynamic median | p20 | model speed | kp scan median | kp spread "
-           "| 60 cycles: yaw, ratio |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| gait | event | dynamic success | falls / faults | median speed | p20 | model "
+           "speed | kp scan median | kp spread | 60 cycles: yaw, ratio | success with the "
+           "static rule (static failures) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         u = unit.get(r["event"], "")
         long = ("fell" if r["long_fell"] else f"{r['long_yaw']:+.1f}°, {r['long_ratio']:.0%}")
         if r["long_reason"] and not r["long_fell"]:
             long += f" ({r['long_reason']})"
-        out.append(f"| {r['name']} | {r['event']} | {r['success']:.0%} | "
-                   f"{r['success_dynamic']:.0%} | {r['falls']} / {r['faults']} / "
-                   f"{r['static_failures']} | {r['median']:.4f} {u} | "
-                   f"{r['median_dynamic']:.4f} | {r['p20']:.4f} | "
-                   f"{r['model']:.4f} | {r['kp_median']:.4f} | ±{r['kp_spread']:.0%} | "
-                   f"{long} |")
+        out.append(f"| {r['name']} | {r['event']} | {r['success_dynamic']:.0%} | "
+                   f"{r['falls']} / {r['faults']} | {r['median_dynamic']:.4f} {u} | "
+                   f"{r['p20_dynamic']:.4f} | {r['model']:.4f} | {r['kp_median']:.4f} | "
+                   f"±{r['kp_spread']:.0%} | {long} | {r['success']:.0%} "
+                   f"({r['static_failures']} / {robots}) |")
     out += ["", "**How they meet the ground** (issue 18; medians over the same held-out "
             "robots, fractions of the gait's control ticks; a foot is loaded above 5 % of a "
             "quarter of the robot's weight):", "",
@@ -159,7 +163,8 @@ def main() -> None:
             gait = load_gait(Path(path), robot)
             rows.append(measure(name, gait, robot, args.robots, args.cycles, ex, args.evaluator))
             r = rows[-1]
-            print(f"{name}: success {r['success']:.0%}, median {r['median']:.4f}, kp spread "
+            print(f"{name}: dynamic success {r['success_dynamic']:.0%} (with the static rule "
+                  f"{r['success']:.0%}), median {r['median_dynamic']:.4f}, kp spread "
                   f"±{r['kp_spread']:.0%}, 60-cycle yaw {r['long_yaw']:+.1f}° "
                   f"({r['seconds']:.0f} s)", flush=True)
     text = table(rows, args.robots, args.cycles)

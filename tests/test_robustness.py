@@ -92,6 +92,9 @@ def test_report_counts_match_its_runs(robot, trot_rotation):
     assert d["random"]["success_70"] == pytest.approx(sum(ok70) / 3)
     assert [succeeded(r, 0.7) for r in runs] == ok70
     assert d["random"]["static_failures"] == sum(not r.static_ok for r in runs)
+    # issue 13's success, beside it: the same without the static rule
+    dyn70 = [(not r.fell) and r.reason is None and r.ratio >= 0.7 for r in runs]
+    assert d["random"]["dynamic_success_70"] == pytest.approx(sum(dyn70) / 3)
     speeds = sorted(0.0 if (r.fell or r.reason or not r.static_ok) else r.speed for r in runs)
     assert d["random"]["speed_quantiles"]["p50"] == pytest.approx(speeds[1])
     assert [real_speed(r) for r in runs] == [
@@ -119,6 +122,40 @@ def test_robust_fitness_is_the_low_quantile_over_the_same_robots(robot, trot_rot
     want = float(np.quantile(speeds, 0.2)) - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score)
     assert got[0] == pytest.approx(want, abs=1e-12)
     assert got[1] == -np.inf
+
+
+@pytest.mark.parametrize("static", ["graded", "ignore"])
+def test_robust_fitness_scores_a_static_failure_as_asked(robot, trot_rotation, static):
+    """``--static graded``: a draw that only breaks the static-walking rule keeps its speed
+    times (bound / figure)² per figure over its bound; ``ignore``: its whole speed; the
+    scores against runs made here (every random robot breaks the rule on this trot)."""
+    import math
+
+    from firmware_tools.optimise.driver import PHYSICS_PENALTY_WEIGHT, RobustOptions, scorer
+    from firmware_tools.physics.check import physics_check
+    from firmware_tools.sim.reference import simulate
+
+    opts = RobustOptions(robots=3, quantile=0.5, seed=9, static=static)
+    score = scorer(trot_rotation.rp, robot, "rotation", "robust", workers=1,
+                   template=trot_rotation, physics_cycles=2, robust=opts)
+    got = score(trot_rotation.waypoints[None])
+    runs = [physics_check(trot_rotation, robot, cycles=2, perturbation=p)
+            for p in random_set(robot, 3, 9)]
+    assert any(not r.static_ok for r in runs)  # the case this is about
+    b = robot.static_bounds
+    speeds = []
+    for r in runs:
+        v = 0.0 if (r.fell or r.reason) else r.speed
+        if static == "graded" and v:
+            for figure, bound in ((r.flight, b.max_flight),
+                                  (r.outside_support, b.max_outside_support)):
+                if math.isfinite(figure) and figure > bound:
+                    v *= (bound / figure) ** 2
+        speeds.append(v)
+    ev = simulate(trot_rotation, robot, fitness="grounded")
+    want = float(np.quantile(speeds, 0.5)) - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score)
+    assert got[0] == pytest.approx(want, abs=1e-12)
+    assert got[0] > 0.0
 
 
 def test_optimise_with_the_robust_fitness_writes_its_options(tmp_path):

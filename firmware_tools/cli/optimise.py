@@ -48,11 +48,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    "plausible robots, the same for every candidate; a fall or fault is 0)")
     p.add_argument("--robots", type=int, default=8,
                    help="--fitness robust: random plausible robots per candidate (8)")
-    p.add_argument("--static", choices=("zero", "graded"), default="zero",
+    p.add_argument("--static", choices=("zero", "graded", "ignore"), default="zero",
                    help="--fitness robust: a robot on which the gait breaks the static-walking "
-                   "rule (SPEC §6c) scores zero (default, the rule) or graded: its speed "
+                   "rule (SPEC §6c) scores zero (default, the rule); graded: its speed "
                    "times (bound / figure)^2, which gives a search a slope towards static "
-                   "walking while every candidate breaks it")
+                   "walking while every candidate breaks it; or ignore: its speed (the "
+                   "robust fitness before the rule; the report still counts it a failure)")
     p.add_argument("--quantile", type=float, default=0.2,
                    help="--fitness robust: the quantile of the speeds that scores (0.2)")
     p.add_argument("--recheck", type=int, default=32,

@@ -59,8 +59,9 @@ class RobustOptions:
     robots: int = 8
     quantile: float = 0.2
     seed: int = 0
-    #: A draw that breaks the static-walking rule (SPEC §6c) scores ``zero`` (the rule) or
-    #: ``graded``: its speed times (bound / figure)² (physics/robustness.py graded_speed).
+    #: A draw that breaks the static-walking rule (SPEC §6c) scores ``zero`` (the rule),
+    #: ``graded``: its speed times (bound / figure)² (physics/robustness.py graded_speed),
+    #: or ``ignore``: its speed (issue 13's robust fitness, before the rule).
     static: str = "zero"
 
 
@@ -142,6 +143,8 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
         if opts.static == "graded":
             speeds = np.array([graded_speed(r, bounds.max_flight, bounds.max_outside_support)
                                for r in results])
+        elif opts.static == "ignore":
+            speeds = np.array([graded_speed(r, math.inf, math.inf) for r in results])
         else:
             speeds = np.array([real_speed(r) for r in results])
         speeds = speeds.reshape(len(todo), len(robots))

@@ -72,6 +72,12 @@ def succeeded(r: PhysicsResult, bar: float) -> bool:
             and r.ratio >= bar)
 
 
+def dynamically_succeeded(r: PhysicsResult, bar: float) -> bool:
+    """Issue 13's success, without the static-walking rule: no fall, no fault, at least
+    ``bar`` of the model's speed (shown beside :func:`succeeded`, which the gate uses)."""
+    return not r.fell and r.reason is None and math.isfinite(r.ratio) and r.ratio >= bar
+
+
 def _static(res: list[PhysicsResult]) -> dict[str, Any]:
     """The runs' static-walking figures: how many broke the rule, the median flight and
     CG-outside fractions, the longest flight of any run (s)."""
@@ -101,6 +107,8 @@ class RobustnessReport:
             "runs": len(res),
             "success_50": float(np.mean([succeeded(r, 0.5) for r in res])) if res else None,
             "success_70": float(np.mean([succeeded(r, 0.7) for r in res])) if res else None,
+            "dynamic_success_70": (float(np.mean([dynamically_succeeded(r, 0.7) for r in res]))
+                                   if res else None),
             "falls": int(sum(r.fell for r in res)),
             "faults": int(sum((r.reason is not None) and not r.fell for r in res)),
             **_static(res),
@@ -147,7 +155,9 @@ class RobustnessReport:
                 + (f"; spread (p90-p10)/p50 {b['spread']:.0%}" if b.get("spread") is not None
                    else ""))
             lines.append(f"         static walking: {b['static_failures']} of {b['runs']} runs "
-                         f"break the rule; flight median {_pct(b['flight_median'])}, CG "
+                         f"break the rule (without it, success "
+                         f"{b['dynamic_success_70']:.0%} at 70 %); flight median "
+                         f"{_pct(b['flight_median'])}, CG "
                          f"outside the loaded support median "
                          f"{_pct(b['outside_support_median'])}")
             if b.get("failed") and name == "fixed":
