@@ -64,7 +64,7 @@ from firmware_tools.model.gait import GaitTable, stance_run
 from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
 from firmware_tools.model.motor import retarget, step_motors
 from firmware_tools.model.robot import GROUP, RobotDescription
-from firmware_tools.physics import check
+from firmware_tools.physics import check, native
 from firmware_tools.physics.check import (
     FALL_HEIGHT,
     FALL_TILT,
@@ -78,7 +78,6 @@ from firmware_tools.physics.check import (
     physics_settings,
     start_state,
 )
-from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel, mjcf
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.physics.plant import Plant
@@ -566,9 +565,12 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     pm = slot.pm
     slot.restore()
     d, z0 = start_state(pm, gait, slot.data)
-    feas = Feasibility(pm, d) if feasibility else None  # after every MuJoCo step
+    feas = native.feasibility(pm, d) if feasibility else None  # after every MuJoCo step
     plant = Plant(pm, d, rate, **pert.bus_options(),
                   observer=feas.step if feas is not None else None)
+    # One control period: one compiled call stepping MuJoCo's C library directly (the
+    # same steps, servo line and sampling as plant.advance; that without the library).
+    advance = native.advancer(plant, feas)
     plant.reply()  # PhysicsBus's constructor takes a first reply
     summary = RunSummary(gait.name, gait.event)
     model, stance_steps = fast_model(gait, robot)
@@ -594,7 +596,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
         res = plant.reply()
         zero = np.zeros(12)
         plant.command(held, zero, zero.copy(), zero.copy())
-        plant.advance()
+        advance()
         plan = plan_start(res[0], cal, robot, start)
     except PreflightError as exc:
         summary.stop, summary.exit_code = f"pre-flight failed: {exc}", EXIT_PREFLIGHT
@@ -639,7 +641,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     kd = np.full(12, float(act.run_kd))
     reply = np.zeros(12)
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
-    command, advance, answer = plant.command, plant.advance, plant.reply
+    command, answer = plant.command, plant.reply
     code = SEND
     for _ in range(_MAX_TICKS):
         if events and ist[I_NEV] + 16 > ev.shape[0]:

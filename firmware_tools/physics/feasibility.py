@@ -98,9 +98,12 @@ class Feasibility:
                 continue
             mj.mj_contactForce(m, d, i, f6)
             # The force in the contact frame (rows: normal, two tangents), to world; it acts
-            # on geom2 from geom1 along the normal (from geom1 to geom2).
-            world = np.asarray(c.frame).reshape(3, 3).T @ f6[:3]
-            out[foot] += abs(world[2]) if g1 == self.pm.floor or g2 == self.pm.floor else 0.0
+            # on geom2 from geom1 along the normal (from geom1 to geom2). Its z written out:
+            # ``frame.T @ f`` goes through BLAS, whose rounding depends on the CPU's kernel
+            # (FMA or not), and the fast evaluator's compiled sampling does the same sum.
+            fr = c.frame
+            z = fr[2] * f6[0] + fr[5] * f6[1] + fr[8] * f6[2]
+            out[foot] += abs(z) if g1 == self.pm.floor or g2 == self.pm.floor else 0.0
         return out
 
     def step(self) -> None:
