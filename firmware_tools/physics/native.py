@@ -17,7 +17,8 @@ What a direct C call gives up, and how it is made up for:
 
 - **errors**: the bindings turn MuJoCo's fatal errors (``mju_error``: the arena or the
   stack out of memory) into ``mujoco.FatalError``; called directly, MuJoCo's default
-  handler ends the process. They only come from memory: before every step the kernel
+  handler ends the process. They only come from memory: the first period of a fresh or
+  reset ``MjData`` goes through the bindings, and then before every step the kernel
   checks MuJoCo's own high-water marks (``maxuse_stack + maxuse_arena``) against
   :data:`MEMORY_GUARD` of the arena; past it, and after any MuJoCo warning (``d.warning``:
   a diverging simulation, bad qacc / qvel / ctrl, which MuJoCo answers by resetting the
@@ -563,6 +564,7 @@ class _Advance:
         self.warn = d.warning.number
         self.sample = feas is not None
         self.direct = True
+        self.primed = False
         #: Why the run left the direct calls (None while on them).
         self.left: str | None = None
 
@@ -570,7 +572,10 @@ class _Advance:
         plant, feas, sink = self.plant, self.feas, self.sink
         n = plant.steps_per_cycle
         done = 0
-        if self.direct:
+        if self.direct and not self.primed:  # a fresh or reset MjData: a period through
+            d = plant.d  # the bindings first, so the guard has MuJoCo's high-water marks
+            self.primed = d.maxuse_stack + d.maxuse_arena > 0
+        if self.direct and self.primed:
             if self.sample:
                 sink.reserve(n)
             done, why = _period(self.C, self.F, n, *self.args, sink.A, sink.N,
