@@ -3,16 +3,22 @@
 A physics check here is 3 gait cycles at 200 Hz (the setting ``optimise --fitness
 physics`` uses) of 16 gaits near the sprint trot. Both evaluators run the same checks
 in the same run: ``runtime`` (the reference: the Python runtime on a PhysicsBus) and
-``fast`` (physics/fast.py: the runtime's rules compiled, the same Plant), on one core
-(one process) and on all cores (2 processes); then the ratio fast / runtime, and the
-fast one against a loop of bare ``mj_step`` calls for the same simulated time (the
-floor: the physics alone, without the Plant's per-step servo law or anything else).
-Run it on a quiet machine (``nice``; nothing else on the cores while measuring).
+``fast`` (physics/fast.py: the runtime's rules compiled, the same Plant), the fast one
+with its control periods in one compiled call each (physics/native.py: MuJoCo's C
+``mj_step`` called from numba) and, as before, through the Plant's Python per step
+(``Python steps``: ``FIRMWARE_TOOLS_NATIVE_PHYSICS=0``), on one core (one process) and
+on all cores (2 processes); then the ratios fast / runtime, and each against a loop of
+bare ``mj_step`` calls for the same simulated time (the floor: the very MuJoCo states of
+the fast runs' control periods, replayed with ``mj_step(m, d, nstep)``, a C loop).
+Run it on a quiet machine (``nice``, one core: ``taskset -c 0``; nothing else on the
+cores while measuring). ``python benchmarks/bench_physics.py [side] [solver] [model]
+[robust]`` runs those parts (all four without an argument).
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import time
 
 import numpy as np
@@ -20,6 +26,15 @@ from _common import GAITS, REPO_ROOT, commit, machine, population  # noqa: F401
 
 from firmware_tools.physics.check import physics_population, start_state
 from firmware_tools.physics.model import PhysicsModel
+
+
+def direct_calls(on: bool) -> str:
+    """Switch the fast evaluator's compiled periods on or off (physics/native.py)."""
+    from firmware_tools.physics import native
+
+    os.environ[native.ENV] = "1" if on else "0"
+    native.reset()
+    return native.status()
 
 
 def bare_steps(robot, gait, steps: int) -> float:
@@ -31,14 +46,54 @@ def bare_steps(robot, gait, steps: int) -> float:
     pm = PhysicsModel(robot)
     d, _ = start_state(pm, gait)
     t0 = time.process_time()
-    for _ in range(steps):
-        mujoco.mj_step(pm.model, d)
+    mujoco.mj_step(pm.model, d, steps)
     return time.process_time() - t0
+
+
+def replayed_steps(gaits, robot, cycles: int = 3) -> tuple[float, int]:
+    """(CPU seconds, steps) of bare ``mj_step`` over the very control periods of the fast
+    runs of ``gaits``: each period's MuJoCo state (qpos, qvel, warm start, the commands
+    and gains in force, the force range) recorded, then restored and stepped by
+    ``mj_step(m, d, nstep)`` (a C loop; the force range held over the period where the
+    Plant sets it every step, so the physics is the same to within that)."""
+    import mujoco
+
+    from firmware_tools.physics import fast, native
+
+    periods = []
+    original = native._Advance.__call__
+
+    def recording(self):
+        p = self.plant
+        m, d = p.model, p.d
+        periods.append((m, d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(),
+                        d.ctrl.copy(), m.actuator_biasprm.copy(), m.actuator_forcerange.copy(),
+                        p.steps_per_cycle))
+        original(self)
+
+    native._Advance.__call__ = recording
+    try:
+        for g in gaits:
+            fast.fast_check(g, robot, cycles=cycles, feasibility=False)
+    finally:
+        native._Advance.__call__ = original
+    spent, steps = 0.0, 0
+    data = {}
+    for m, qpos, qvel, warm, ctrl, bias, fr, n in periods:
+        d = data.get(id(m)) or data.setdefault(id(m), mujoco.MjData(m))
+        d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.ctrl[:] = qpos, qvel, warm, ctrl
+        m.actuator_biasprm[:], m.actuator_forcerange[:] = bias, fr
+        t0 = time.process_time()
+        mujoco.mj_step(m, d, n)
+        spent += time.process_time() - t0
+        steps += n
+    return spent, steps
 
 
 def time_in_mj_step(run) -> tuple[float, float]:
     """Wall seconds of ``run()`` and of the mj_step calls inside it (the very steps of
-    the very runs: the physics alone, for the same simulated time)."""
+    the very runs: the physics alone, for the same simulated time), for the runs that
+    step MuJoCo through its Python bindings."""
     import mujoco
 
     original = mujoco.mj_step
@@ -59,6 +114,30 @@ def time_in_mj_step(run) -> tuple[float, float]:
     return total, spent[0]
 
 
+def time_in_kernel(run) -> tuple[float, float]:
+    """Wall seconds of ``run()`` and of the compiled control periods inside it (numba's
+    call, the torque-speed line, the sampling and MuJoCo's steps)."""
+    from firmware_tools.physics import native
+
+    original = native._period
+    spent = [0.0]
+
+    def timed(*args):
+        t = time.perf_counter()
+        out = original(*args)
+        spent[0] += time.perf_counter() - t
+        return out
+
+    native._period = timed
+    try:
+        t0 = time.perf_counter()
+        run()
+        total = time.perf_counter() - t0
+    finally:
+        native._period = original
+    return total, spent[0]
+
+
 def simulated_steps(gaits, robot, cycles: int = 3) -> int:
     """MuJoCo steps the checks of ``gaits`` take (the fast runs' simulated time)."""
     from firmware_tools.physics.fast import fast_run
@@ -68,20 +147,31 @@ def simulated_steps(gaits, robot, cycles: int = 3) -> int:
     return round(total / TIMESTEP)
 
 
+#: name: (evaluator, feasibility figures, compiled periods)
+VARIANTS = {"runtime": ("runtime", True, True),
+            "fast, Python steps": ("fast", True, False),
+            "lean, Python steps": ("fast", False, False),
+            "fast": ("fast", True, True),
+            "fast, lean": ("fast", False, True)}  # lean: no feasibility figures (the fitnesses)
+
+
 def main() -> None:
     robot, gait, pop = population("sprint", 16, scale=0.005)
     gaits = [gait.with_waypoints(w) for w in pop]
     print(f"machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}; "
-          f"load average {os.getloadavg()[0]:.2f}")
+          f"load average {os.getloadavg()[0]:.2f}; affinity "
+          f"{sorted(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else '?'}")
+    print(f"fast evaluator: {direct_calls(True)}")
     rates: dict[tuple[str, int], float] = {}
     cpu: dict[str, float] = {}
-    variants = {"runtime": ("runtime", True), "fast": ("fast", True),
-                "fast, lean": ("fast", False)}  # lean: no feasibility figures (the fitnesses)
-    for evaluator, figures in variants.values():
+    results = {}
+    for evaluator, figures, direct in VARIANTS.values():
+        direct_calls(direct)
         physics_population(gaits[:2], robot, evaluator=evaluator, feasibility=figures)
-    print(f"{'evaluator':11s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
+    print(f"{'evaluator':19s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
           f"{'checks/s, 2 processes':>22s} {'2-process scaling':>18s}")
-    for evaluator, (name, figures) in variants.items():
+    for evaluator, (name, figures, direct) in VARIANTS.items():
+        direct_calls(direct)
         w0, c0 = time.perf_counter(), time.process_time()
         res = physics_population(gaits, robot, workers=1, evaluator=name, feasibility=figures)
         rates[evaluator, 1] = len(gaits) / (time.perf_counter() - w0)
@@ -91,29 +181,140 @@ def main() -> None:
                                   feasibility=figures)
         rates[evaluator, 2] = len(gaits) / (time.perf_counter() - w0)
         assert [r.to_dict() for r in res2] == [r.to_dict() for r in res]
-        print(f"{evaluator:11s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
+        results[evaluator] = [r.to_dict() for r in res]
+        print(f"{evaluator:19s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
               f"{rates[evaluator, 2]:22.2f} {rates[evaluator, 2] / rates[evaluator, 1]:17.2f}x")
-    fell = sum(r.fell for r in res)
+    assert results["fast"] == results["runtime"] == results["fast, Python steps"]
+    assert results["fast, lean"] == results["lean, Python steps"]
+    fell = sum(r["fell"] for r in results["fast"])
     print(f"({len(gaits)} gaits x 3 cycles; {fell} fell; median ratio to the model "
-          f"{np.median([r.ratio for r in res]):.0%}; both evaluators gave the same results)")
-    print(f"fast / runtime: {rates['fast', 1] / rates['runtime', 1]:.2f}x on one core "
-          f"(CPU {cpu['runtime'] / cpu['fast']:.2f}x), "
-          f"{rates['fast', 2] / rates['runtime', 2]:.2f}x on 2 processes; lean "
-          f"{rates['fast, lean', 1] / rates['runtime', 1]:.2f}x on one core (CPU "
-          f"{cpu['runtime'] / cpu['fast, lean']:.2f}x)")
-    print("time inside mj_step during the same runs (one process, wall):")
-    for evaluator, (name, figures) in variants.items():
-        total, inside = time_in_mj_step(lambda n=name, f=figures: physics_population(
-            gaits, robot, workers=1, evaluator=n, feasibility=f))
-        print(f"  {evaluator:11s} {total / len(gaits):.4f} s/check, mj_step "
+          f"{np.median([r['ratio'] for r in results['fast']]):.0%}; all the evaluators gave "
+          "the same results)")
+    for name in ("fast, Python steps", "lean, Python steps", "fast", "fast, lean"):
+        print(f"{name} / runtime: {rates[name, 1] / rates['runtime', 1]:.2f}x on one core "
+              f"(CPU {cpu['runtime'] / cpu[name]:.2f}x), "
+              f"{rates[name, 2] / rates['runtime', 2]:.2f}x on 2 processes")
+    print(f"compiled periods / Python steps: CPU {cpu['fast, Python steps'] / cpu['fast']:.2f}x "
+          f"(with the figures), {cpu['lean, Python steps'] / cpu['fast, lean']:.2f}x lean")
+    print("time inside MuJoCo during the same runs (one process, wall):")
+    for evaluator, (name, figures, direct) in VARIANTS.items():
+        direct_calls(direct)
+        if direct and name == "fast":
+            total, inside = time_in_kernel(lambda f=figures: physics_population(
+                gaits, robot, workers=1, evaluator="fast", feasibility=f))
+            what = "compiled periods"
+        else:
+            total, inside = time_in_mj_step(lambda n=name, f=figures: physics_population(
+                gaits, robot, workers=1, evaluator=n, feasibility=f))
+            what = "mj_step"
+        print(f"  {evaluator:19s} {total / len(gaits):.4f} s/check, {what} "
               f"{inside / len(gaits):.4f} s/check ({inside / total:.0%}): "
-              f"{total / inside:.2f}x the bare steps of its runs")
-    steps = simulated_steps(gaits, robot)
-    bare = bare_steps(robot, gait, steps) / len(gaits)
-    print(f"bare mj_step, the robot standing, same simulated time: {bare:.4f} CPU s/check "
-          f"({steps / len(gaits):.0f} steps, {steps / len(gaits) / bare:,.0f} steps/s): the fast "
-          f"evaluator costs {cpu['fast'] / bare:.2f}x the bare steps "
-          f"({cpu['fast, lean'] / bare:.2f}x lean), the runtime {cpu['runtime'] / bare:.2f}x")
+              f"{total / inside:.2f}x the time inside")
+    direct_calls(True)
+    spent, steps = replayed_steps(gaits, robot)
+    bare = spent / len(gaits)
+    standing = bare_steps(robot, gait, steps) / len(gaits)
+    print(f"bare mj_step (a C loop per control period) over the very MuJoCo states of the "
+          f"fast runs: {bare:.4f} CPU s/check ({steps / len(gaits):.0f} steps, "
+          f"{steps / len(gaits) / bare:,.0f} steps/s; the robot standing: {standing:.4f})")
+    print("CPU per check against those bare steps: " + ", ".join(
+        f"{name} {cpu[name] / bare:.2f}x" for name in VARIANTS))
+
+
+#: Solver options timed (never the defaults: a separate measurement). Each is a change
+#: to the compiled model: its ``opt`` fields, or which geoms collide.
+SOLVER_OPTIONS = {
+    "default (Newton, 100 it, ls 50, tol 1e-8, elliptic, auto=dense)": {},
+    "iterations 20": {"iterations": 20},
+    "iterations 5": {"iterations": 5},
+    "ls_iterations 10": {"ls_iterations": 10},
+    "ls_iterations 3": {"ls_iterations": 3},
+    "tolerance 1e-6": {"tolerance": 1e-6},
+    "tolerance 1e-4": {"tolerance": 1e-4},
+    "solver CG": {"solver": "CG"},
+    "solver PGS": {"solver": "PGS"},
+    "cone pyramidal": {"cone": "PYRAMIDAL"},
+    "jacobian sparse": {"jacobian": "SPARSE"},
+    "only foot-floor contacts": {"feet_only": True},
+    "feet only, it 20, ls 10, tol 1e-6": {"feet_only": True, "iterations": 20,
+                                          "ls_iterations": 10, "tolerance": 1e-6},
+}
+
+
+def _apply_options(pm, options: dict):
+    """Change the compiled model in place; returns the undo."""
+    m = pm.model
+    saved = {k: getattr(m.opt, k) for k in ("iterations", "ls_iterations", "tolerance",
+                                            "solver", "cone", "jacobian")}
+    geoms = m.geom_contype.copy(), m.geom_conaffinity.copy()
+    for key, value in options.items():
+        if key == "feet_only":
+            m.geom_contype[:] = 0
+            m.geom_conaffinity[:] = 0
+            m.geom_contype[pm.foot_geoms] = 1
+            m.geom_conaffinity[pm.floor] = 1
+        elif key in ("solver", "cone", "jacobian"):
+            setattr(m.opt, key, _enum_name(key, value))
+        else:
+            setattr(m.opt, key, value)
+
+    def undo():
+        for k, v in saved.items():
+            setattr(m.opt, k, v)
+        m.geom_contype[:], m.geom_conaffinity[:] = geoms
+    return undo
+
+
+def _enum_name(key: str, value: str):
+    import mujoco
+
+    prefix = {"solver": "mjSOL_", "cone": "mjCONE_", "jacobian": "mjJAC_"}[key]
+    enum = {"solver": mujoco.mjtSolver, "cone": mujoco.mjtCone,
+            "jacobian": mujoco.mjtJacobian}[key]
+    return getattr(enum, prefix + value)
+
+
+def solver_options(cycles: int = 3) -> None:
+    """What MuJoCo's solver options cost and change, on the fast evaluator (lean): 16 gaits
+    x 4 robots (nominal and 3 random draws), each option against the defaults: CPU per
+    check, verdicts (fell, how the run ended) that move, and the distances' change."""
+    from firmware_tools.physics import fast
+    from firmware_tools.physics.perturb import NOMINAL, random_set
+
+    robot, gait, pop = population("sprint", 16, scale=0.005)
+    gaits = [gait.with_waypoints(w) for w in pop]
+    perts = [NOMINAL, *random_set(robot, 3, seed=7)]
+    direct_calls(True)
+    print(f"\nsolver options, fast evaluator (lean), {len(gaits)} gaits x {len(perts)} robots "
+          f"x {cycles} cycles; load average {os.getloadavg()[0]:.2f}")
+    print(f"{'option':55s} {'CPU s/check':>11s} {'cost':>6s} {'verdicts moved':>15s} "
+          f"{'max |d dist| mm':>16s} {'median |d dist| mm':>19s} {'max |d ratio|':>14s}")
+    base = None
+    for label, options in SOLVER_OPTIONS.items():
+        out = []
+        spent = 0.0
+        for pert in perts:
+            slot = fast._slot(robot, pert)
+            undo = _apply_options(slot.pm, options)
+            try:
+                for g in gaits:
+                    t0 = time.process_time()
+                    r, s = fast.fast_run(g, robot, cycles=cycles, perturbation=pert,
+                                         events=False, feasibility=False)
+                    spent += time.process_time() - t0
+                    out.append((r.fell, s.stop.split(":")[0] if s.exit_code else "ok",
+                                r.distance, r.ratio))
+            finally:
+                undo()
+        per = spent / len(out)
+        if base is None:
+            base, base_cost = out, per
+        moved = sum(a[:2] != b[:2] for a, b in zip(out, base, strict=True))
+        dd = np.array([abs(a[2] - b[2]) for a, b in zip(out, base, strict=True)]) * 1000
+        dr = max((abs(a[3] - b[3]) for a, b in zip(out, base, strict=True)
+                  if np.isfinite(a[3]) and np.isfinite(b[3])), default=0.0)
+        print(f"{label:55s} {per:11.4f} {per / base_cost:5.2f}x {moved:>9d} / {len(out)} "
+              f"{dd.max():16.2f} {np.median(dd):19.3f} {dr:14.3f}")
 
 
 def model_vs_physics() -> None:
@@ -189,6 +390,7 @@ def robust_figures() -> None:
 
 
 if __name__ == "__main__":
-    main()
-    model_vs_physics()
-    robust_figures()
+    parts = sys.argv[1:] or ["side", "solver", "model", "robust"]
+    for part in parts:
+        {"side": main, "solver": solver_options, "model": model_vs_physics,
+         "robust": robust_figures}[part]()

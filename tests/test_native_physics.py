@@ -22,28 +22,46 @@ from firmware_tools.physics.plant import Plant  # noqa: E402
 @pytest.fixture
 def fresh_native():
     """The library state forgotten before and after (a test may force the fallback)."""
-    native._reset_for_tests()
+    native.reset()
     yield
-    native._reset_for_tests()
+    native.reset()
 
 
-def _walk(pm, advance_of, ticks=300, gain=20.0, seed=0, **plant):
-    """A dropped robot kicked by seeded random commands: the state and figures after."""
+def _walk(pm, how=None, ticks=300, gain=20.0, seed=0, **plant):
+    """A dropped robot kicked by seeded random commands: the state, figures and replies
+    after. ``how``: None (the Plant's Python), "period" (:func:`native.advancer`) or "tick"
+    (:func:`native.sender`: reply, command and period in one call)."""
     d = pm.data()
     d.qpos[2] = 0.12
-    feas = native.feasibility(pm, d) if advance_of is not None else Feasibility(pm, d)
+    feas = native.feasibility(pm, d) if how is not None else Feasibility(pm, d)
     feas.active = True
     p = Plant(pm, d, 200.0, observer=feas.step, **plant)
     p.set_mode(list(range(12)), True)
-    period = advance_of(p, feas) if advance_of is not None else p.advance
+    period = native.advancer(p, feas) if how is not None else p.advance
+    kp, kd = np.full(12, gain), np.full(12, 0.5)
+    send = native.sender(p, period, kp, kd) if how == "tick" else None
     rng = np.random.default_rng(seed)
+    replies = []
+    cmd = np.zeros((2, 12))
     for t in range(ticks):
         feas.active = t % 50 < 40  # the sampling off and on again, as a run's end does
-        p.command(rng.uniform(-0.6, 0.6, 12), np.zeros(12), np.full(12, gain),
-                  np.full(12, 0.5))
-        period()
-    return (d.qpos.copy(), d.qvel.copy(), d.actuator_force.copy(), d.time,
-            feas.figures().to_dict()), period, d
+        cmd[0] = rng.uniform(-0.6, 0.6, 12)
+        cmd[1] = rng.uniform(-1.0, 1.0, 12)
+        if send is not None:
+            send(cmd)
+            replies.append(send.reply.copy())
+        else:
+            replies.append(p.reply()[0])
+            p.command(cmd[0].copy(), cmd[1].copy(), kp, kd)
+            period()
+    return (d.qpos.copy(), d.qvel.copy(), d.actuator_force.copy(), d.time, np.array(replies),
+            feas.figures().to_dict()), (send or period), d
+
+
+def _same(ref, got):
+    for a, b in zip(ref[:5], got[:5], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert got[5] == ref[5]
 
 
 def test_the_direct_calls_are_what_the_tests_run():
@@ -54,13 +72,27 @@ def test_the_direct_calls_are_what_the_tests_run():
                                      {"torque_scale": 0.5}])
 def test_a_compiled_period_is_the_bindings_period_to_the_bit(robot, options):
     pm = PhysicsModel(robot, **options)
-    ref, _, _ = _walk(pm, None)
-    got, period, _ = _walk(pm, native.advancer)
+    ref, _, _ = _walk(pm)
+    got, period, _ = _walk(pm, "period")
     assert isinstance(period, native._Advance) and period.direct and period.left is None
-    for a, b in zip(ref[:4], got[:4], strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert got[4] == ref[4]
-    assert ref[4]["samples"] > 1000 and ref[4]["impact"] > 0 and ref[4]["slip_max"] > 0
+    _same(ref, got)
+    assert ref[5]["samples"] > 1000 and ref[5]["impact"] > 0 and ref[5]["slip_max"] > 0
+
+
+@pytest.mark.parametrize("plant", [{}, {"latency": 2}, {"reply_latency": 3},
+                                   {"latency": 1, "reply_latency": 1, "kp_scale": 0.7,
+                                    "kd_scale": 1.3, "encoder_noise": 0.01, "seed": 5},
+                                   {"encoder_noise": 0.0}])
+def test_a_compiled_tick_is_the_plants_tick_to_the_bit(robot, plant):
+    """Reply (latency, encoder noise drawn ahead from the same Generator, over more than
+    one chunk), command (latency queue, real gains) and period in one call: the Plant's."""
+    pm = PhysicsModel(robot)
+    ref, _, _ = _walk(pm, ticks=600, **plant)
+    got, send, _ = _walk(pm, "tick", ticks=600, **plant)
+    assert isinstance(send, native._Sender) and send.period.direct
+    _same(ref, got)
+    if plant.get("encoder_noise", 1.0) > 0:
+        assert send.T[native.T_NIDX] > 0  # the noise came from the chunks
 
 
 def test_latency_and_noise_perturbations_agree_with_the_reference(robot, trot_sprint):
@@ -78,7 +110,7 @@ def test_forcing_the_python_path_gives_the_same_results(robot, trot_rotation, fr
                                                         monkeypatch, capsys):
     direct = fast_check(trot_rotation, robot, cycles=1).to_dict()
     monkeypatch.setenv(native.ENV, "0")
-    native._reset_for_tests()
+    native.reset()
     assert native.status() == f"through the Python bindings ({native.ENV}=0)"
     assert native.advancer(Plant(PhysicsModel(robot), PhysicsModel(robot).data(), 200.0)
                            ).__name__ == "advance"
@@ -89,7 +121,7 @@ def test_forcing_the_python_path_gives_the_same_results(robot, trot_rotation, fr
 def test_no_library_falls_back_with_one_warning_line(robot, trot_rotation, fresh_native,
                                                      monkeypatch, capsys):
     direct = fast_check(trot_rotation, robot, cycles=1).to_dict()
-    native._reset_for_tests()
+    native.reset()
 
     def missing(mj):
         raise OSError("no MuJoCo shared library in /nowhere")
@@ -121,14 +153,14 @@ def test_a_diverging_simulation_leaves_the_direct_calls(robot, tmp_path, monkeyp
     rest of the run goes through the bindings; the same run either way, no crash."""
     monkeypatch.chdir(tmp_path)  # MuJoCo's warning handler writes MUJOCO_LOG.TXT here
     pm = PhysicsModel(robot, torque_scale=1e9)
-    ref, _, d_ref = _walk(pm, None, ticks=30, gain=1e12)
-    got, period, d = _walk(pm, native.advancer, ticks=30, gain=1e12)
+    ref, _, d_ref = _walk(pm, ticks=30, gain=1e12)
     assert d_ref.warning.number.sum() > 0
-    np.testing.assert_array_equal(d.warning.number, d_ref.warning.number)
-    assert not period.direct and period.left.startswith("MuJoCo warning(s)")
-    for a, b in zip(ref[:4], got[:4], strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert got[4] == ref[4]
+    for how in ("period", "tick"):
+        got, sent, d = _walk(pm, how, ticks=30, gain=1e12)
+        period = sent if how == "period" else sent.period
+        np.testing.assert_array_equal(d.warning.number, d_ref.warning.number)
+        assert not period.direct and period.left.startswith("MuJoCo warning(s)"), how
+        _same(ref, got)
 
 
 def test_a_diverging_run_is_the_python_paths(robot, trot_sprint, fresh_native, tmp_path,
@@ -144,7 +176,7 @@ def test_a_diverging_run_is_the_python_paths(robot, trot_sprint, fresh_native, t
     assert summary.ticks == ref_summary.ticks and got.fell
     assert got.distance == ref.distance and got.yaw == ref.yaw
     monkeypatch.setenv(native.ENV, "off")
-    native._reset_for_tests()
+    native.reset()
     assert fast_run(trot_sprint, robot, cycles=1, perturbation=pert)[0].to_dict() == \
         got.to_dict()
 
@@ -161,12 +193,12 @@ def test_the_memory_guard_hands_the_run_to_the_bindings(robot):
     first period the steps go through the bindings (which raise MuJoCo's out-of-memory
     error where the direct call would end the process); the same run."""
     pm = _small_arena(robot, "100K")
-    ref, _, _ = _walk(pm, None, ticks=20)
-    got, period, _ = _walk(pm, native.advancer, ticks=20)
-    assert not period.direct and period.left == "the memory guard"
-    for a, b in zip(ref[:4], got[:4], strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert got[4] == ref[4]
+    ref, _, _ = _walk(pm, ticks=20)
+    for how in ("period", "tick"):
+        got, sent, _ = _walk(pm, how, ticks=20)
+        period = sent if how == "period" else sent.period
+        assert not period.direct and period.left == "the memory guard", how
+        _same(ref, got)
 
 
 def test_an_arena_too_small_is_an_exception_not_a_dead_process(robot):
@@ -185,5 +217,6 @@ def test_an_arena_too_small_is_an_exception_not_a_dead_process(robot):
 
 def test_the_kernels_are_cached():
     """numba compiles them once (``make setup``) and loads them after: cache=True."""
-    for kernel in (native._period, native._sample, native._torque_line):
+    for kernel in (native._tick, native._finish_tick, native._period, native._sample,
+                   native._torque_line):
         assert kernel._cache.__class__.__name__ == "FunctionCache", kernel

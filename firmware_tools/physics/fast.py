@@ -639,9 +639,11 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     act = robot.actuator
     kp = np.full(12, float(act.run_kp))
     kd = np.full(12, float(act.run_kd))
-    reply = np.zeros(12)
+    # PhysicsBus.send per tick: the reply (into send.reply, read by the next tick), the
+    # command, one period; in one compiled call with the direct calls (physics/native.py).
+    send = native.sender(plant, advance, kp, kd)
+    reply = send.reply
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
-    command, answer = plant.command, plant.reply
     code = SEND
     for _ in range(_MAX_TICKS):
         if events and ist[I_NEV] + 16 > ev.shape[0]:
@@ -654,9 +656,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
             break
         if feas is not None and m[M_STARTED]:  # sampled while the distance is
             feas.active = not m[M_FROZEN]
-        reply = answer()[0]  # PhysicsBus.send: the reply, the command, one period
-        command(cmd[0].copy(), cmd[1].copy(), kp, kd)
-        advance()
+        send(cmd)  # PhysicsBus.send: the reply, the command, one period
     else:
         raise RuntimeError(f"{gait.name}: the fast physics run did not end in "
                            f"{_MAX_TICKS} ticks")

@@ -59,7 +59,8 @@ from firmware_tools.physics.model import PhysicsModel
 from firmware_tools.physics.plant import Plant
 from firmware_tools.sim import batch as _batch  # noqa: F401 - sets numba's cache folder
 
-__all__ = ["ENV", "MEMORY_GUARD", "NativeFeasibility", "advancer", "feasibility", "status"]
+__all__ = ["ENV", "MEMORY_GUARD", "NativeFeasibility", "advancer", "feasibility", "reset",
+           "sender", "status"]
 
 #: ``0`` / ``off`` / ``no`` / ``false``: the Python path (the Plant's own advance).
 ENV = "FIRMWARE_TOOLS_NATIVE_PHYSICS"
@@ -129,8 +130,8 @@ _ld_f64 = _loader(64, ir.DoubleType(), types.float64)
 # The kernel's integer configuration ``C``.
 (C_STEP, C_FORCE, C_M, C_D, C_NCON, C_CONTACT, C_MAXSTACK, C_MAXARENA, C_NARENA, C_STRIDE,
  C_FRAME, C_GEOM1, C_GEOM2, C_FLOOR, C_NGEOM, C_F6) = range(16)
-C_DOF, C_ACT, C_SITE = 16, 28, 40
-C_SIZE = 44
+C_DOF, C_ACT, C_SITE, C_QPOS = 16, 28, 40, 44
+C_SIZE = 56
 # Its floats ``F``: the servo's line and the timestep.
 F_STALL, F_W0, F_LIMIT, F_DT = range(4)
 # The feasibility accumulators: floats ``A`` and integers ``N``.
@@ -139,6 +140,14 @@ A_PEAK_TAU, A_PEAK_RATIO, A_PEAK_SPEED, A_PEAK_FORCE, A_IMPULSE = range(5)
  N_GUARD) = range(8)
 # What a period ended on.
 DONE, GUARD, WARNED = 0, 1, 2
+# ... and what a tick handed back for Python to do: the period's steps through the bindings
+# (a fresh MjData's first period, or after the guard or a warning), or refills.
+BINDINGS, NEED_NOISE, NEED_ROOM = 3, 4, 5
+# The plant's state for a whole tick, ``T`` (integers; the offsets index ``W``, floats).
+(T_TICKS, T_LAT, T_RLAT, T_QHEAD, T_QLEN, T_HHEAD, T_HLEN, T_NOISE_ON, T_NOISE_TICK, T_NIDX,
+ T_DIRECT, T_PRIMED, T_STEPS, W_NOISE, W_KP, W_KD, W_LAST, W_QUEUE, W_HIST) = range(19)
+T_SIZE = 19
+W_KP_SCALE, W_KD_SCALE = 0, 1
 
 
 @_jit
@@ -277,6 +286,97 @@ def _period(C, F, n, qvel, fr, tau_a, site_xpos, foot_of, A, N, fastest, slips, 
         if after != before:
             N[N_WARNINGS] += after - before
             return s + 1, WARNED
+    return n, DONE
+
+
+@_jit
+def _finish_tick(C, T, W, qpos):
+    """The end of ``Plant.advance``: the tick counted, the joint state into the history."""
+    T[T_TICKS] += 1
+    if T[T_RLAT]:
+        cap = T[T_RLAT] + 1
+        if T[T_HLEN] == cap:  # deque(maxlen): the oldest goes
+            slot = T[T_HHEAD]
+            T[T_HHEAD] = (slot + 1) % cap
+        else:
+            slot = (T[T_HHEAD] + T[T_HLEN]) % cap
+            T[T_HLEN] += 1
+        h = T[W_HIST] + 12 * slot
+        for i in range(12):
+            W[h + i] = qpos[C[C_QPOS + i]]
+
+
+@_jit
+def _tick(C, F, T, W, nbuf, cmd, reply, mode, qpos, qvel, fr, tau_a, site_xpos, ctrl, bias,
+          foot_of, A, N, fastest, slips, prev, f6, warn, sample, active):
+    """PhysicsBus.send as the fast evaluator calls it, in one call: the reply (the joint
+    state now or ``reply_latency`` ticks old, with this tick's encoder noise, into
+    ``reply``), ``Plant.command`` of ``cmd`` (its latency queue, the law in force as the
+    actuators' gains and control) and the period. Returns (steps run, why): DONE (the tick
+    complete), or what Python is to do first: the period through the bindings
+    (BINDINGS; GUARD / WARNED: its remaining steps), or refill the noise (NEED_NOISE) or
+    grow the sampling buffers (NEED_ROOM) and call again (nothing done yet)."""
+    n = T[T_STEPS]
+    if sample and (N[N_FASTEST] + n > fastest.shape[0] or
+                   N[N_SLIPS] + 4 * n > slips.shape[0]):
+        return 0, NEED_ROOM
+    fresh = T[T_NOISE_ON] and T[T_NOISE_TICK] != T[T_TICKS]
+    if fresh and T[T_NIDX] >= nbuf.shape[0]:
+        return 0, NEED_NOISE
+    # Plant.reply
+    if fresh:
+        k = T[T_NIDX]
+        for i in range(12):
+            W[T[W_NOISE] + i] = nbuf[k, i]
+        T[T_NIDX] = k + 1
+        T[T_NOISE_TICK] = T[T_TICKS]
+    h = T[W_HIST] + 12 * T[T_HHEAD]
+    for i in range(12):
+        q = W[h + i] if T[T_RLAT] else qpos[C[C_QPOS + i]]
+        reply[i] = q + W[T[W_NOISE] + i] if T[T_NOISE_ON] else q
+    # Plant.command: the four columns (position, velocity, kp, kd), through the queue
+    last = T[W_LAST]
+    lat = T[T_LAT]
+    if lat:
+        cap = lat + 1
+        e = T[W_QUEUE] + 48 * ((T[T_QHEAD] + T[T_QLEN]) % cap)
+        for i in range(12):
+            W[e + i] = cmd[0, i]
+            W[e + 12 + i] = cmd[1, i]
+            W[e + 24 + i] = W[T[W_KP] + i]
+            W[e + 36 + i] = W[T[W_KD] + i]
+        T[T_QLEN] += 1
+        if T[T_QLEN] > lat:  # the oldest arrives; else the last one stays in force
+            e = T[W_QUEUE] + 48 * T[T_QHEAD]
+            for i in range(48):
+                W[last + i] = W[e + i]
+            T[T_QHEAD] = (T[T_QHEAD] + 1) % cap
+            T[T_QLEN] -= 1
+    else:
+        for i in range(12):
+            W[last + i] = cmd[0, i]
+            W[last + 12 + i] = cmd[1, i]
+            W[last + 24 + i] = W[T[W_KP] + i]
+            W[last + 36 + i] = W[T[W_KD] + i]
+    # Plant._apply: ctrl = kp q* + kd dq*, bias = -kp q - kd dq (real gains)
+    for i in range(12):
+        kp = W[last + 24 + i] * W[W_KP_SCALE] if mode[i] else 0.0
+        kd = W[last + 36 + i] * W[W_KD_SCALE] if mode[i] else 0.0
+        a = C[C_ACT + i]
+        bias[a, 1] = -kp
+        bias[a, 2] = -kd
+        ctrl[a] = kp * W[last + i] + kd * W[last + 12 + i]
+    if not T[T_PRIMED]:
+        d = C[C_D]
+        T[T_PRIMED] = _ld_i64(d + C[C_MAXSTACK]) + _ld_i64(d + C[C_MAXARENA]) > 0
+    if not (T[T_DIRECT] and T[T_PRIMED]):
+        return 0, BINDINGS
+    done, why = _period(C, F, n, qvel, fr, tau_a, site_xpos, foot_of, A, N, fastest, slips,
+                        prev, f6, warn, sample, active)
+    if why != DONE:
+        T[T_DIRECT] = 0
+        return done, why
+    _finish_tick(C, T, W, qpos)
     return n, DONE
 
 
@@ -471,8 +571,9 @@ def status() -> str:
     return f"through the Python bindings ({_STATE.get('reason', 'unavailable')})"
 
 
-def _reset_for_tests() -> None:
-    """Forget the library (so a test can force the fallback, then restore it)."""
+def reset() -> None:
+    """Forget the library: the next run looks for it again (and reads ``ENV`` again), so
+    a test or a benchmark can switch between the two paths in one process."""
     with _LOCK:
         _STATE.clear()
 
@@ -539,6 +640,7 @@ def _config(native: _Native, pm: PhysicsModel, d: Any, f6: np.ndarray) -> tuple:
     C[C_DOF:C_DOF + 12] = pm.dof_adr
     C[C_ACT:C_ACT + 12] = pm.act
     C[C_SITE:C_SITE + 4] = pm.foot_sites
+    C[C_QPOS:C_QPOS + 12] = pm.qpos_adr
     s = pm.servo
     F = np.array([s.stall_torque, s.no_load_speed, s.torque_limit, float(pm.model.opt.timestep)])
     return C, F
@@ -595,6 +697,99 @@ class _Advance:
         plant.ticks += 1
         if plant.reply_latency:
             plant._history.append(plant.state())
+
+
+class _Sender:
+    """One tick of the plant as PhysicsBus.send does it (the reply into :attr:`reply`, the
+    command, the period) in one compiled call (:func:`_tick`), from the Plant's state
+    when it is made; the Plant's own queues, history and noise are not used after."""
+
+    NOISE_CHUNK = 256  # ticks of encoder noise drawn at a time (the same Generator calls)
+
+    def __init__(self, period: _Advance, kp: np.ndarray, kd: np.ndarray) -> None:
+        self.period = period
+        plant = self.plant = period.plant
+        lat, rlat = int(plant.latency), int(plant.reply_latency)
+        size = 38 + 48 * (lat + 2) + 12 * (rlat + 1)
+        W = self.W = np.zeros(size)
+        T = self.T = np.zeros(T_SIZE, dtype=np.int64)
+        T[W_NOISE], T[W_KP], T[W_KD], T[W_LAST] = 2, 14, 26, 38
+        T[W_QUEUE] = 86
+        T[W_HIST] = 86 + 48 * (lat + 1)
+        W[W_KP_SCALE], W[W_KD_SCALE] = plant.kp_scale, plant.kd_scale
+        W[14:26], W[26:38] = kp, kd
+        T[T_TICKS], T[T_LAT], T[T_RLAT], T[T_STEPS] = plant.ticks, lat, rlat, \
+            plant.steps_per_cycle
+        last = T[W_LAST]
+        W[last:last + 48] = np.concatenate(plant._last)
+        for j, cols in enumerate(plant._queue):
+            W[T[W_QUEUE] + 48 * j:T[W_QUEUE] + 48 * (j + 1)] = np.concatenate(cols)
+        T[T_QLEN] = len(plant._queue)
+        for j, state in enumerate(plant._history):
+            W[T[W_HIST] + 12 * j:T[W_HIST] + 12 * (j + 1)] = state[0]
+        T[T_HLEN] = len(plant._history)
+        T[T_NOISE_ON] = plant.encoder_noise > 0.0
+        T[T_NOISE_TICK] = plant._noise_tick
+        W[2:14] = plant._noise
+        self.nbuf = np.zeros((0, 12))
+        T[T_DIRECT], T[T_PRIMED] = period.direct, period.primed
+        self.reply = np.zeros(12)
+        d, m = plant.d, plant.model
+        self.args = (plant.motor_mode, d.qpos, d.qvel, m.actuator_forcerange, d.actuator_force,
+                     d.site_xpos, d.ctrl, m.actuator_biasprm, period.sink.foot_of)
+
+    def __call__(self, cmd: np.ndarray) -> None:
+        """Send ``cmd`` ((2, 12): positions and velocities; the gains given at the start)."""
+        period, sink, feas = self.period, self.period.sink, self.period.feas
+        while True:
+            done, why = _tick(self.period.C, self.period.F, self.T, self.W, self.nbuf, cmd,
+                              self.reply, *self.args, sink.A, sink.N, sink.fastest_buf,
+                              sink.slips_buf, sink.prev, period.f6, period.warn,
+                              period.sample, bool(feas.active) if feas else False)
+            if why == NEED_NOISE:
+                self.T[T_NIDX] = 0
+                self.nbuf = self.plant.rng.normal(0.0, self.plant.encoder_noise,
+                                                  (self.NOISE_CHUNK, 12))
+            elif why == NEED_ROOM:
+                sink.reserve(self.T[T_STEPS])
+            else:
+                break
+        if why == DONE:
+            return
+        if why in (GUARD, WARNED):
+            period.direct = False
+            period.left = ("the memory guard" if why == GUARD else
+                           f"MuJoCo warning(s) {period.warn.tolist()}")
+        plant = self.plant  # the period's other steps, as Plant.advance runs them
+        step, m, d, obs = plant.mj.mj_step, plant.model, plant.d, plant.observer
+        for _ in range(int(self.T[T_STEPS]) - done):
+            plant._limit_torque()
+            step(m, d)
+            if obs is not None:
+                obs()
+        _finish_tick(self.period.C, self.T, self.W, d.qpos)
+
+
+class _PythonSender:
+    """The same tick on the Plant's own Python (without the direct calls)."""
+
+    def __init__(self, plant: Plant, advance: Any, kp: np.ndarray, kd: np.ndarray) -> None:
+        self.plant, self.advance, self.kp, self.kd = plant, advance, kp, kd
+        self.reply = np.zeros(12)
+
+    def __call__(self, cmd: np.ndarray) -> None:
+        self.reply[:] = self.plant.reply()[0]
+        self.plant.command(cmd[0].copy(), cmd[1].copy(), self.kp, self.kd)
+        self.advance()
+
+
+def sender(plant: Plant, advance: Any, kp: np.ndarray, kd: np.ndarray) -> Any:
+    """``send(cmd)``: PhysicsBus.send's reply (into ``send.reply``), command of ``cmd``
+    ((2, 12) positions and velocities, the gains ``kp`` / ``kd``) and one period, for the
+    fast evaluator's tick loop; one compiled call when ``advance`` is :func:`advancer`'s."""
+    if isinstance(advance, _Advance):
+        return _Sender(advance, np.asarray(kp, dtype=float), np.asarray(kd, dtype=float))
+    return _PythonSender(plant, advance, kp, kd)
 
 
 def feasibility(pm: PhysicsModel, data: object) -> Feasibility:
