@@ -224,20 +224,21 @@ def main() -> None:
 #: Solver options timed (never the defaults: a separate measurement). Each is a change
 #: to the compiled model: its ``opt`` fields, or which geoms collide.
 SOLVER_OPTIONS = {
-    "default (Newton, 100 it, ls 50, tol 1e-8, elliptic, auto=dense)": {},
+    "default (Newton, it 100, ls 50, tol 1e-8)": {},
     "iterations 20": {"iterations": 20},
+    "iterations 10": {"iterations": 10},
     "iterations 5": {"iterations": 5},
+    "ls_iterations 20": {"ls_iterations": 20},
     "ls_iterations 10": {"ls_iterations": 10},
-    "ls_iterations 3": {"ls_iterations": 3},
     "tolerance 1e-6": {"tolerance": 1e-6},
     "tolerance 1e-4": {"tolerance": 1e-4},
     "solver CG": {"solver": "CG"},
     "solver PGS": {"solver": "PGS"},
-    "cone pyramidal": {"cone": "PYRAMIDAL"},
-    "jacobian sparse": {"jacobian": "SPARSE"},
+    "cone pyramidal (default elliptic)": {"cone": "PYRAMIDAL"},
+    "jacobian sparse (default auto: dense)": {"jacobian": "SPARSE"},
     "only foot-floor contacts": {"feet_only": True},
-    "feet only, it 20, ls 10, tol 1e-6": {"feet_only": True, "iterations": 20,
-                                          "ls_iterations": 10, "tolerance": 1e-6},
+    "feet only, it 20, tol 1e-6": {"feet_only": True, "iterations": 20,
+                                   "tolerance": 1e-6},
 }
 
 
@@ -277,7 +278,11 @@ def _enum_name(key: str, value: str):
 def solver_options(cycles: int = 3) -> None:
     """What MuJoCo's solver options cost and change, on the fast evaluator (lean): 16 gaits
     x 4 robots (nominal and 3 random draws), each option against the defaults: CPU per
-    check, verdicts (fell, how the run ended) that move, and the distances' change."""
+    simulated second (over the runs MuJoCo did not warn about: a diverging run is reset
+    and ends early), the runs that diverged (MuJoCo's bad qacc), the verdicts (fell, how
+    the run ended) that moved, and the distances' change."""
+    import tempfile
+
     from firmware_tools.physics import fast
     from firmware_tools.physics.perturb import NOMINAL, random_set
 
@@ -287,34 +292,47 @@ def solver_options(cycles: int = 3) -> None:
     direct_calls(True)
     print(f"\nsolver options, fast evaluator (lean), {len(gaits)} gaits x {len(perts)} robots "
           f"x {cycles} cycles; load average {os.getloadavg()[0]:.2f}")
-    print(f"{'option':55s} {'CPU s/check':>11s} {'cost':>6s} {'verdicts moved':>15s} "
-          f"{'max |d dist| mm':>16s} {'median |d dist| mm':>19s} {'max |d ratio|':>14s}")
+    print(f"{'option':42s} {'CPU s/sim s':>11s} {'cost':>6s} {'diverged':>8s} "
+          f"{'verdicts moved':>14s} {'max |d dist| mm':>15s} {'median':>7s} "
+          f"{'max |d ratio|':>13s}")
     base = None
-    for label, options in SOLVER_OPTIONS.items():
-        out = []
-        spent = 0.0
-        for pert in perts:
-            slot = fast._slot(robot, pert)
-            undo = _apply_options(slot.pm, options)
-            try:
-                for g in gaits:
-                    t0 = time.process_time()
-                    r, s = fast.fast_run(g, robot, cycles=cycles, perturbation=pert,
-                                         events=False, feasibility=False)
-                    spent += time.process_time() - t0
-                    out.append((r.fell, s.stop.split(":")[0] if s.exit_code else "ok",
-                                r.distance, r.ratio))
-            finally:
-                undo()
-        per = spent / len(out)
-        if base is None:
-            base, base_cost = out, per
-        moved = sum(a[:2] != b[:2] for a, b in zip(out, base, strict=True))
-        dd = np.array([abs(a[2] - b[2]) for a, b in zip(out, base, strict=True)]) * 1000
-        dr = max((abs(a[3] - b[3]) for a, b in zip(out, base, strict=True)
-                  if np.isfinite(a[3]) and np.isfinite(b[3])), default=0.0)
-        print(f"{label:55s} {per:11.4f} {per / base_cost:5.2f}x {moved:>9d} / {len(out)} "
-              f"{dd.max():16.2f} {np.median(dd):19.3f} {dr:14.3f}")
+    cwd = os.getcwd()
+    os.chdir(tempfile.mkdtemp())  # MuJoCo's warnings go to MUJOCO_LOG.TXT in the cwd
+    try:
+        for label, options in SOLVER_OPTIONS.items():
+            out = []
+            spent = simulated = 0.0
+            diverged = 0
+            for pert in perts:
+                slot = fast._slot(robot, pert)
+                undo = _apply_options(slot.pm, options)
+                try:
+                    for g in gaits:
+                        t0 = time.process_time()
+                        r, s = fast.fast_run(g, robot, cycles=cycles, perturbation=pert,
+                                             events=False, feasibility=False)
+                        dt = time.process_time() - t0
+                        if slot.data.warning.number.sum():
+                            diverged += 1
+                        else:
+                            spent += dt
+                            simulated += s.total_time
+                        out.append((r.fell, s.stop.split(":")[0] if s.exit_code else "ok",
+                                    r.distance, r.ratio))
+                finally:
+                    undo()
+            per = spent / simulated if simulated else float("nan")
+            if base is None:
+                base, base_cost = out, per
+            moved = sum(a[:2] != b[:2] for a, b in zip(out, base, strict=True))
+            dd = np.array([abs(a[2] - b[2]) for a, b in zip(out, base, strict=True)]) * 1000
+            dr = max((abs(a[3] - b[3]) for a, b in zip(out, base, strict=True)
+                      if np.isfinite(a[3]) and np.isfinite(b[3])), default=0.0)
+            print(f"{label:42s} {per:11.4f} {per / base_cost:5.2f}x {diverged:8d} "
+                  f"{moved:>8d} / {len(out)} {dd.max():15.2f} {np.median(dd):7.3f} "
+                  f"{dr:13.3f}", flush=True)
+    finally:
+        os.chdir(cwd)
 
 
 def model_vs_physics() -> None:

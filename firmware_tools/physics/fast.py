@@ -25,6 +25,12 @@ is stepped between calls, with the calls :class:`PhysicsBus` makes, in its order
 - the model's cycle time, speed and nominal stance (for the livelock bound) come from a
   compiled pass of the reference simulator's loop, cached per gait.
 
+Each tick's plant work (PhysicsBus.send: the reply, the command through the latency
+queue, the servo law, one control period of MuJoCo steps with the torque-speed line and
+the feasibility sampling) is one more compiled call (physics/native.py: MuJoCo's C
+``mj_step`` from numba, the Plant's arithmetic, the same to the bit); without MuJoCo's
+shared library it is the Plant's own Python, as the reference runs it.
+
 One ``MjData`` per compiled model and worker (process or thread), reused across evaluations
 (``mj_resetData`` + the start state, which is what a fresh one is); models are cached per
 robot draw (by their MJCF), with the fields the Plant changes restored before each run.

@@ -9,9 +9,13 @@ line (``ActuatorModel.available_torque``'s arithmetic), ``mj_step`` called throu
 function pointer of the very ``libmujoco`` the bindings loaded (``MjModel._address`` /
 ``MjData._address`` are the C structs), and the feasibility sampling
 (:meth:`Feasibility.step <firmware_tools.physics.feasibility.Feasibility.step>`'s
-arithmetic, ported; the contact forces from MuJoCo's own ``mj_contactForce``). The
-arithmetic is the Python path's, elementwise IEEE in the same order, so the runs are the
-same to the bit (tests/test_native_physics.py).
+arithmetic, ported; the contact forces from MuJoCo's own ``mj_contactForce``); and
+:func:`sender` makes the whole of PhysicsBus.send one call per tick: the reply (reply
+latency; the encoder noise drawn ahead in chunks from the Plant's own Generator, the same
+calls in the same order, so the same numbers), ``Plant.command`` (the command latency's
+queue, the real gains) and the period. The arithmetic is the Python path's, elementwise
+IEEE in the same order, so the runs are the same to the bit
+(tests/test_native_physics.py, and the parity tests against the reference).
 
 What a direct C call gives up, and how it is made up for:
 
