@@ -534,28 +534,39 @@ def _load() -> _Native | None:
 
 
 def _verify(native: _Native) -> None:
-    """A second of the default robot dropped and kicked, both ways: the same state and the
-    same feasibility figures to the bit, or the Python path."""
+    """A third of a second of the default robot dropped and kicked, both ways (the Plant's
+    Python, and :func:`sender`'s compiled ticks): the same state, replies and feasibility
+    figures to the bit, or the Python path."""
     from firmware_tools.model.robot import load_robot
 
     pm = PhysicsModel(load_robot())
+    kp, kd = np.full(12, 20.0), np.full(12, 0.5)
     runs = []
     for direct in (False, True):
         d = pm.data()
-        d.qpos[2] = 0.15
+        d.qpos[2] = 0.1
         feas = NativeFeasibility(pm, d) if direct else Feasibility(pm, d)
         feas.active = True
-        plant = Plant(pm, d, 200.0, observer=feas.step)
+        plant = Plant(pm, d, 200.0, observer=feas.step, latency=1, reply_latency=1)
         plant.set_mode(list(range(12)), True)
-        period = _Advance(plant, feas, native) if direct else plant.advance
-        for tick in range(200):
-            q = 0.4 * np.sin(np.arange(12) + tick / 10.0)
-            plant.command(q, np.zeros(12), np.full(12, 20.0), np.full(12, 0.5))
-            period()
-        runs.append((d.qpos.copy(), d.qvel.copy(), d.ncon, feas.figures().to_dict()))
-    (q0, v0, n0, f0), (q1, v1, n1, f1) = runs
-    if not (np.array_equal(q0, q1) and np.array_equal(v0, v1) and n0 == n1 and f0 == f1
-            and f0["samples"] == 1000 and f0["impact"] and f0["slip_max"]):
+        send = _Sender(_Advance(plant, feas, native), kp, kd) if direct else None
+        replies = []
+        cmd = np.zeros((2, 12))
+        for tick in range(70):
+            cmd[0] = 0.4 * np.sin(np.arange(12) + tick / 5.0)
+            if send is not None:
+                send(cmd)
+                replies.append(send.reply.copy())
+            else:
+                replies.append(plant.reply()[0])
+                plant.command(cmd[0].copy(), cmd[1].copy(), kp, kd)
+                plant.advance()
+        runs.append((d.qpos.copy(), d.qvel.copy(), np.array(replies), d.ncon,
+                     feas.figures().to_dict()))
+    (q0, v0, r0, n0, f0), (q1, v1, r1, n1, f1) = runs
+    if not (np.array_equal(q0, q1) and np.array_equal(v0, v1) and np.array_equal(r0, r1)
+            and n0 == n1 and f0 == f1 and f0["samples"] == 350 and f0["impact"]
+            and f0["slip_max"]):
         raise OSError("a direct mj_step loop does not reproduce the bindings' run")
 
 
