@@ -752,25 +752,34 @@ class _Sender:
         d, m = plant.d, plant.model
         self.args = (plant.motor_mode, d.qpos, d.qvel, m.actuator_forcerange, d.actuator_force,
                      d.site_xpos, d.ctrl, m.actuator_biasprm, period.sink.foot_of)
+        self._bind()
+
+    def _bind(self) -> None:
+        """The kernel's arguments before and after ``cmd`` (again after a refill)."""
+        period, sink = self.period, self.period.sink
+        self.head = (period.C, period.F, self.T, self.W, self.nbuf)
+        self.tail = (self.reply, *self.args, sink.A, sink.N, sink.fastest_buf, sink.slips_buf,
+                     sink.prev, period.f6, period.warn, period.sample)
 
     def __call__(self, cmd: np.ndarray) -> None:
         """Send ``cmd`` ((2, 12): positions and velocities; the gains given at the start)."""
-        period, sink, feas = self.period, self.period.sink, self.period.feas
+        feas = self.period.feas
         while True:
-            done, why = _tick(self.period.C, self.period.F, self.T, self.W, self.nbuf, cmd,
-                              self.reply, *self.args, sink.A, sink.N, sink.fastest_buf,
-                              sink.slips_buf, sink.prev, period.f6, period.warn,
-                              period.sample, bool(feas.active) if feas else False)
+            done, why = _tick(*self.head, cmd, *self.tail,
+                              feas.active if feas is not None else False)
+            if why == DONE:
+                return
             if why == NEED_NOISE:
                 self.T[T_NIDX] = 0
                 self.nbuf = self.plant.rng.normal(0.0, self.plant.encoder_noise,
                                                   (self.NOISE_CHUNK, 12))
+                self._bind()
             elif why == NEED_ROOM:
-                sink.reserve(self.T[T_STEPS])
+                self.period.sink.reserve(int(self.T[T_STEPS]))
+                self._bind()
             else:
                 break
-        if why == DONE:
-            return
+        period = self.period
         if why in (GUARD, WARNED):
             period.direct = False
             period.left = ("the memory guard" if why == GUARD else
