@@ -52,36 +52,40 @@ def bare_steps(robot, gait, steps: int) -> float:
 
 def replayed_steps(gaits, robot, cycles: int = 3) -> tuple[float, int]:
     """(CPU seconds, steps) of bare ``mj_step`` over the very control periods of the fast
-    runs of ``gaits``: each period's MuJoCo state (qpos, qvel, warm start, the commands
-    and gains in force, the force range) recorded, then restored and stepped by
-    ``mj_step(m, d, nstep)`` (a C loop; the force range held over the period where the
-    Plant sets it every step, so the physics is the same to within that)."""
+    runs of ``gaits``: each compiled tick's MuJoCo state (qpos, qvel, warm start before
+    it; the commands and gains it put in force, the force range) recorded, then restored
+    and stepped by ``mj_step(m, d, nstep)`` (a C loop; the force range held over the
+    period where the Plant sets it every step, so the physics is the same to within
+    that: the solver's work on the same states)."""
     import mujoco
 
     from firmware_tools.physics import fast, native
 
     periods = []
-    original = native._Advance.__call__
+    original = native._tick
+    slot = fast._slot(robot, fast.NOMINAL)  # the checks' model and MjData (this thread's)
+    warm = slot.data.qacc_warmstart
 
-    def recording(self):
-        p = self.plant
-        m, d = p.model, p.d
-        periods.append((m, d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(),
-                        d.ctrl.copy(), m.actuator_biasprm.copy(), m.actuator_forcerange.copy(),
-                        p.steps_per_cycle))
-        original(self)
+    def recording(C, F, T, W, nbuf, cmd, reply, mode, qpos, qvel, fr, tau_a, site_xpos, ctrl,
+                  bias, *rest):
+        before = qpos.copy(), qvel.copy(), warm.copy()
+        done, why = original(C, F, T, W, nbuf, cmd, reply, mode, qpos, qvel, fr, tau_a,
+                             site_xpos, ctrl, bias, *rest)
+        if why == native.DONE:
+            periods.append((*before, ctrl.copy(), bias.copy(), fr.copy(), done))
+        return done, why
 
-    native._Advance.__call__ = recording
+    native._tick = recording
     try:
         for g in gaits:
             fast.fast_check(g, robot, cycles=cycles, feasibility=False)
     finally:
-        native._Advance.__call__ = original
+        native._tick = original
     spent, steps = 0.0, 0
-    data = {}
-    for m, qpos, qvel, warm, ctrl, bias, fr, n in periods:
-        d = data.get(id(m)) or data.setdefault(id(m), mujoco.MjData(m))
-        d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.ctrl[:] = qpos, qvel, warm, ctrl
+    m = slot.pm.model
+    d = mujoco.MjData(m)
+    for qpos, qvel, qwarm, ctrl, bias, fr, n in periods:
+        d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.ctrl[:] = qpos, qvel, qwarm, ctrl
         m.actuator_biasprm[:], m.actuator_forcerange[:] = bias, fr
         t0 = time.process_time()
         mujoco.mj_step(m, d, n)
@@ -115,11 +119,11 @@ def time_in_mj_step(run) -> tuple[float, float]:
 
 
 def time_in_kernel(run) -> tuple[float, float]:
-    """Wall seconds of ``run()`` and of the compiled control periods inside it (numba's
-    call, the torque-speed line, the sampling and MuJoCo's steps)."""
+    """Wall seconds of ``run()`` and of the compiled ticks inside it (numba's call, the
+    reply, command and law, the torque-speed line, the sampling and MuJoCo's steps)."""
     from firmware_tools.physics import native
 
-    original = native._period
+    original = native._tick
     spent = [0.0]
 
     def timed(*args):
@@ -128,13 +132,13 @@ def time_in_kernel(run) -> tuple[float, float]:
         spent[0] += time.perf_counter() - t
         return out
 
-    native._period = timed
+    native._tick = timed
     try:
         t0 = time.perf_counter()
         run()
         total = time.perf_counter() - t0
     finally:
-        native._period = original
+        native._tick = original
     return total, spent[0]
 
 
@@ -202,7 +206,7 @@ def main() -> None:
         if direct and name == "fast":
             total, inside = time_in_kernel(lambda f=figures: physics_population(
                 gaits, robot, workers=1, evaluator="fast", feasibility=f))
-            what = "compiled periods"
+            what = "compiled ticks"
         else:
             total, inside = time_in_mj_step(lambda n=name, f=figures: physics_population(
                 gaits, robot, workers=1, evaluator=n, feasibility=f))
