@@ -11,7 +11,8 @@ on all cores (2 processes); then the ratios fast / runtime, and each against a l
 bare ``mj_step`` calls for the same simulated time (the floor: the very MuJoCo states of
 the fast runs' control periods, replayed with ``mj_step(m, d, nstep)``, a C loop).
 Run it on a quiet machine (``nice``, one core: ``taskset -c 0``; nothing else on the
-cores while measuring). ``python benchmarks/bench_physics.py [side] [solver] [model]
+cores while measuring; the one-core figures are the best of 3 rounds of every variant in
+turn). ``python benchmarks/bench_physics.py [side] [solver] [model]
 [robust]`` runs those parts (all four without an argument).
 """
 
@@ -159,6 +160,9 @@ VARIANTS = {"runtime": ("runtime", True, True),
             "fast, lean": ("fast", False, True)}  # lean: no feasibility figures (the fitnesses)
 
 
+ROUNDS = 3
+
+
 def main() -> None:
     robot, gait, pop = population("sprint", 16, scale=0.005)
     gaits = [gait.with_waypoints(w) for w in pop]
@@ -174,18 +178,27 @@ def main() -> None:
         physics_population(gaits[:2], robot, evaluator=evaluator, feasibility=figures)
     print(f"{'evaluator':19s} {'checks/s, 1 core':>17s} {'CPU s/check':>12s} "
           f"{'checks/s, 2 processes':>22s} {'2-process scaling':>18s}")
+    # One core: ROUNDS rounds of every variant in turn, the best round of each (a shared
+    # machine's other work only ever adds time).
+    for _ in range(ROUNDS):
+        for evaluator, (name, figures, direct) in VARIANTS.items():
+            direct_calls(direct)
+            w0, c0 = time.perf_counter(), time.process_time()
+            res = physics_population(gaits, robot, workers=1, evaluator=name,
+                                     feasibility=figures)
+            rate = len(gaits) / (time.perf_counter() - w0)
+            rates[evaluator, 1] = max(rates.get((evaluator, 1), 0.0), rate)
+            c = (time.process_time() - c0) / len(gaits)
+            cpu[evaluator] = min(cpu.get(evaluator, c), c)
+            results[evaluator] = [r.to_dict() for r in res]
     for evaluator, (name, figures, direct) in VARIANTS.items():
         direct_calls(direct)
-        w0, c0 = time.perf_counter(), time.process_time()
-        res = physics_population(gaits, robot, workers=1, evaluator=name, feasibility=figures)
-        rates[evaluator, 1] = len(gaits) / (time.perf_counter() - w0)
-        cpu[evaluator] = (time.process_time() - c0) / len(gaits)
+        res = results[evaluator]
         w0 = time.perf_counter()
         res2 = physics_population(gaits, robot, workers=2, evaluator=name,
                                   feasibility=figures)
         rates[evaluator, 2] = len(gaits) / (time.perf_counter() - w0)
-        assert [r.to_dict() for r in res2] == [r.to_dict() for r in res]
-        results[evaluator] = [r.to_dict() for r in res]
+        assert [r.to_dict() for r in res2] == res
         print(f"{evaluator:19s} {rates[evaluator, 1]:17.2f} {cpu[evaluator]:12.4f} "
               f"{rates[evaluator, 2]:22.2f} {rates[evaluator, 2] / rates[evaluator, 1]:17.2f}x")
     assert results["fast"] == results["runtime"] == results["fast, Python steps"]
@@ -215,7 +228,7 @@ def main() -> None:
               f"{inside / len(gaits):.4f} s/check ({inside / total:.0%}): "
               f"{total / inside:.2f}x the time inside")
     direct_calls(True)
-    spent, steps = replayed_steps(gaits, robot)
+    spent, steps = min(replayed_steps(gaits, robot) for _ in range(ROUNDS))
     bare = spent / len(gaits)
     standing = bare_steps(robot, gait, steps) / len(gaits)
     print(f"bare mj_step (a C loop per control period) over the very MuJoCo states of the "
