@@ -312,42 +312,47 @@ def solver_options(cycles: int = 3) -> None:
     print(f"{'option':42s} {'CPU s/sim s':>11s} {'cost':>6s} {'diverged':>8s} "
           f"{'verdicts moved':>14s} {'max |d dist| mm':>15s} {'median':>7s} "
           f"{'max |d ratio|':>13s}")
-    base = None
     cwd = os.getcwd()
     os.chdir(tempfile.mkdtemp())  # MuJoCo's warnings go to MUJOCO_LOG.TXT in the cwd
     try:
-        for label, options in SOLVER_OPTIONS.items():
-            out = []
-            spent = simulated = 0.0
-            diverged = 0
-            for pert in perts:
-                slot = fast._slot(robot, pert)
-                undo = _apply_options(slot.pm, options)
-                try:
-                    for g in gaits:
-                        t0 = time.process_time()
-                        r, s = fast.fast_run(g, robot, cycles=cycles, perturbation=pert,
-                                             events=False, feasibility=False)
-                        dt = time.process_time() - t0
-                        if slot.data.warning.number.sum():
-                            diverged += 1
-                        else:
-                            spent += dt
-                            simulated += s.total_time
-                        out.append((r.fell, s.stop.split(":")[0] if s.exit_code else "ok",
-                                    r.distance, r.ratio))
-                finally:
-                    undo()
-            per = spent / simulated if simulated else float("nan")
-            if base is None:
-                base, base_cost = out, per
+        outcome, cost = {}, {}
+        for _ in range(ROUNDS):  # interleaved rounds, each option's best
+            for label, options in SOLVER_OPTIONS.items():
+                out = []
+                spent = simulated = 0.0
+                diverged = 0
+                for pert in perts:
+                    slot = fast._slot(robot, pert)
+                    undo = _apply_options(slot.pm, options)
+                    try:
+                        for g in gaits:
+                            t0 = time.process_time()
+                            r, s = fast.fast_run(g, robot, cycles=cycles, perturbation=pert,
+                                                 events=False, feasibility=False)
+                            dt = time.process_time() - t0
+                            if slot.data.warning.number.sum():
+                                diverged += 1
+                            else:
+                                spent += dt
+                                simulated += s.total_time
+                            out.append((r.fell, s.stop.split(":")[0] if s.exit_code else
+                                        "ok", r.distance, r.ratio))
+                    finally:
+                        undo()
+                per = spent / simulated if simulated else float("nan")
+                cost[label] = min(cost.get(label, per), per)
+                outcome[label] = out, diverged
+        base = outcome[next(iter(SOLVER_OPTIONS))][0]
+        base_cost = cost[next(iter(SOLVER_OPTIONS))]
+        for label in SOLVER_OPTIONS:
+            out, diverged = outcome[label]
             moved = sum(a[:2] != b[:2] for a, b in zip(out, base, strict=True))
             dd = np.array([abs(a[2] - b[2]) for a, b in zip(out, base, strict=True)]) * 1000
             dr = max((abs(a[3] - b[3]) for a, b in zip(out, base, strict=True)
                       if np.isfinite(a[3]) and np.isfinite(b[3])), default=0.0)
-            print(f"{label:42s} {per:11.4f} {per / base_cost:5.2f}x {diverged:8d} "
-                  f"{moved:>8d} / {len(out)} {dd.max():15.2f} {np.median(dd):7.3f} "
-                  f"{dr:13.3f}", flush=True)
+            print(f"{label:42s} {cost[label]:11.4f} {cost[label] / base_cost:5.2f}x "
+                  f"{diverged:8d} {moved:>8d} / {len(out)} {dd.max():15.2f} "
+                  f"{np.median(dd):7.3f} {dr:13.3f}", flush=True)
     finally:
         os.chdir(cwd)
 
