@@ -1,5 +1,5 @@
 # ruff: noqa: ANN001 - the numba kernels take arrays, typed by numba at their first call
-"""The fast evaluator's control period in one compiled call: MuJoCo's C ``mj_step`` from numba.
+"""The fast evaluator's plant tick in one compiled call: MuJoCo's C ``mj_step`` from numba.
 
 :meth:`Plant.advance <firmware_tools.physics.plant.Plant.advance>` runs Python around every
 MuJoCo step (the torque-speed line into the actuators' force range, the bindings'
@@ -72,7 +72,6 @@ ENV = "FIRMWARE_TOOLS_NATIVE_PHYSICS"
 #: calls: MuJoCo gives this robot 14 MB and a walk uses 40 kB, so no plausible step jumps
 #: from under an eighth to out of memory, which the direct call could not survive.
 MEMORY_GUARD = 1 / 8
-
 
 
 def _cache_dir() -> str:
