@@ -25,6 +25,12 @@ is stepped between calls, with the calls :class:`PhysicsBus` makes, in its order
 - the model's cycle time, speed and nominal stance (for the livelock bound) come from a
   compiled pass of the reference simulator's loop, cached per gait.
 
+Each tick's plant work (PhysicsBus.send: the reply, the command through the latency
+queue, the servo law, one control period of MuJoCo steps with the torque-speed line and
+the feasibility sampling) is one more compiled call (physics/native.py: MuJoCo's C
+``mj_step`` from numba, the Plant's arithmetic, the same to the bit); without MuJoCo's
+shared library it is the Plant's own Python, as the reference runs it.
+
 One ``MjData`` per compiled model and worker (process or thread), reused across evaluations
 (``mj_resetData`` + the start state, which is what a fresh one is); models are cached per
 robot draw (by their MJCF), with the fields the Plant changes restored before each run.
@@ -65,7 +71,7 @@ from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
 from firmware_tools.model.load import load_params, stance_torques
 from firmware_tools.model.motor import retarget, step_motors
 from firmware_tools.model.robot import GROUP, RobotDescription
-from firmware_tools.physics import check, support
+from firmware_tools.physics import check, native, support
 from firmware_tools.physics.check import (
     FALL_HEIGHT,
     FALL_TILT,
@@ -81,7 +87,6 @@ from firmware_tools.physics.check import (
     start_state,
     steady_figures,
 )
-from firmware_tools.physics.feasibility import Feasibility
 from firmware_tools.physics.model import PhysicsModel, mjcf
 from firmware_tools.physics.perturb import NOMINAL, Perturbation
 from firmware_tools.physics.plant import Plant
@@ -588,9 +593,12 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     pm = slot.pm
     slot.restore()
     d, z0 = start_state(pm, gait, slot.data)
-    feas = Feasibility(pm, d) if feasibility else None  # after every MuJoCo step
+    feas = native.feasibility(pm, d) if feasibility else None  # after every MuJoCo step
     plant = Plant(pm, d, rate, **pert.bus_options(),
                   observer=feas.step if feas is not None else None)
+    # One control period: one compiled call stepping MuJoCo's C library directly (the
+    # same steps, servo line and sampling as plant.advance; that without the library).
+    advance = native.advancer(plant, feas)
     plant.reply()  # PhysicsBus's constructor takes a first reply
     summary = RunSummary(gait.name, gait.event)
     model, stance_steps = fast_model(gait, robot)
@@ -620,7 +628,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
         res = plant.reply()
         zero = np.zeros(12)
         plant.command(held, zero, zero.copy(), zero.copy())
-        plant.advance()
+        advance()
         plan = plan_start(res[0], cal, robot, start)
     except PreflightError as exc:
         summary.stop, summary.exit_code = f"pre-flight failed: {exc}", EXIT_PREFLIGHT
@@ -667,9 +675,11 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     act = robot.actuator
     kp = np.full(12, float(act.run_kp))
     kd = np.full(12, float(act.run_kd))
-    reply = np.zeros(12)
+    # PhysicsBus.send per tick: the reply (into send.reply, read by the next tick), the
+    # command, one period; in one compiled call with the direct calls (physics/native.py).
+    send = native.sender(plant, advance, kp, kd)
+    reply = send.reply
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
-    command, advance, answer = plant.command, plant.advance, plant.reply
     code = SEND
     for _ in range(_MAX_TICKS):
         if events and ist[I_NEV] + 16 > ev.shape[0]:
@@ -685,9 +695,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
             break
         if feas is not None and m[M_STARTED]:  # sampled while the distance is
             feas.active = not m[M_FROZEN]
-        reply = answer()[0]  # PhysicsBus.send: the reply, the command, one period
-        command(cmd[0].copy(), cmd[1].copy(), kp, kd, cmd[2].copy())
-        advance()
+        send(cmd)  # PhysicsBus.send: the reply, the command, one period
     else:
         raise RuntimeError(f"{gait.name}: the fast physics run did not end in "
                            f"{_MAX_TICKS} ticks")
