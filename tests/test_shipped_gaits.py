@@ -58,11 +58,7 @@ def test_shipped_gait_physics_is_what_the_file_says(robot, event):
     assert res.speed > 2.0 * trot.speed  # ... and at least twice the trot on the physics
 
 
-@pytest.mark.parametrize("event", [
-    pytest.param("sprint", marks=pytest.mark.xfail(strict=True, reason=(
-        "the sprint makes 69.8 % of its model speed on the physical servo (XL430 class), "
-        "under the 70 % bar: issue 13 item 5 must remake it (docs/RESULTS.md)"))),
-    "rotation"])
+@pytest.mark.parametrize("event", ["sprint", "rotation"])
 def test_shipped_gait_passes_the_physics_bar(robot, event):
     pytest.importorskip("mujoco")
     from firmware_tools.physics.check import PHYSICS_RATIO
