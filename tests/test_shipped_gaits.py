@@ -20,11 +20,11 @@ def test_shipped_gait_is_valid_penalty_free_and_faster_than_its_trot(robot, even
     assert ev.penalty == 0.0 and ev.stability_penalty == 0.0 and ev.ground_penalty == 0.0
     assert ev.max_level <= robot.level_tol and ev.max_slip <= robot.slip_tol
     assert ev.speed > 1.5 * base.speed  # "clearly faster" in the model ...
-    # made by `firmware-tools optimise` with the grounded fitness (``physics`` is the grounded
-    # score less the model speed the physics does not confirm), as recorded
+    # made by `firmware-tools optimise` (the last stage with the robust fitness, issue 13:
+    # the grounded score's penalty weighs on it too), as recorded
     prov = gait.provenance
     assert prov["tool"] == "firmware-tools optimise"
-    assert prov["options"]["fitness"] in ("grounded", "physics")
+    assert prov["options"]["fitness"] in ("grounded", "physics", "robust")
     assert prov["command"].startswith(f"firmware-tools optimise --event {event}")
     assert gait.evaluation["score"] == pytest.approx(ev.score, abs=1e-12)
 

@@ -373,8 +373,8 @@ def test_the_robustness_report_counts_a_static_failure_as_a_failure():
     assert b["speed_quantiles"]["p10"] == pytest.approx(0.04)  # the flying run is 0
     assert d["long"]["static_ok"] is False and d["long"]["flight"] == 0.3
     text = rep.format()
-    assert "static walking: 1 of 3 runs break the rule; flight median 0.0%, CG outside " \
-        "the loaded support median 1.0%" in text
+    assert "static walking: 1 of 3 runs break the rule (without it, success 100% at 70 %); " \
+        "flight median 0.0%, CG outside the loaded support median 1.0%" in text
     assert "static walking FAILED: no foot loaded 30.0%" in text
 
 

@@ -1,6 +1,6 @@
 """upload: one test per refusal reason; a refused gait leaves the store as it was.
 
-The shipped gaits carry no robustness report, so installing one needs --force."""
+The shipped gaits carry a robustness report that the static-walking rule fails, so installing one needs --force.
 
 from __future__ import annotations
 
@@ -156,9 +156,20 @@ def test_refuses_a_gait_with_no_robustness_report_naming_the_command(setup):
             f"robustness {path} --write`")
 
 
-def test_a_shipped_gait_without_a_report_is_refused_with_how_to_make_one(setup):
-    refused(setup, GAITS / "sprint.yaml", "then `firmware-tools robustness ./sprint.yaml "
-            "--write` (or upload --force)")
+def test_a_gait_without_a_report_is_refused_with_how_to_make_one(setup):
+    d = yaml.safe_load((GAITS / "sprint.yaml").read_text())
+    del d["evaluation"]["robustness"]
+    path = setup[0] / "bare.yaml"
+    path.write_text(yaml.safe_dump(d))
+    refused(setup, path, f"`firmware-tools robustness {path} --write` (or upload --force)")
+
+
+def test_the_shipped_gaits_are_refused_for_breaking_the_static_rule(setup):
+    """They carry their robustness report (issue 13), and they hop: no random robot passes
+    the static-walking rule (issue 18, docs/RESULTS.md), so the gate refuses them."""
+    for name in ("sprint", "rotation"):
+        refused(setup, GAITS / f"{name}.yaml", "success 0% of 32 random robots at 70 % of "
+                "the model's speed, below the threshold 70% (--min-success)")
 
 
 def test_refuses_a_gait_below_the_success_threshold_naming_figure_and_threshold(setup, robot):
@@ -187,7 +198,7 @@ def test_installs_a_gait_at_the_threshold_and_prints_its_robustness(setup, robot
 def test_force_installs_a_refused_gait_with_a_warning(setup, robot):
     tmp, cal, store = setup
     for path, words in ((with_report(tmp, robot, success=0.25), "below the threshold 70%"),
-                        (GAITS / "rotation.yaml", "no robustness report")):
+                        (GAITS / "rotation.yaml", "32 static-walking failures")):
         res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),
                   "--force")
         assert res.returncode == 0, res.stderr
