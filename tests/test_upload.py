@@ -1,6 +1,7 @@
 """upload: one test per refusal reason; a refused gait leaves the store as it was.
 
-The shipped gaits carry a robustness report that the static-walking rule fails, so installing one needs --force.
+The shipped gaits carry a robustness report that the static-walking rule fails, so
+installing one needs --force."""
 
 from __future__ import annotations
 

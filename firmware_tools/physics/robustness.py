@@ -161,7 +161,8 @@ class RobustnessReport:
                          f"outside the loaded support median "
                          f"{_pct(b['outside_support_median'])}")
             if b.get("failed") and name == "fixed":
-                lines.append("         failed (a fall, a fault, below 70 % or not static): " + ", ".join(b["failed"]))
+                lines.append("         failed (a fall, a fault, below 70 % or not static): "
+                             + ", ".join(b["failed"]))
         if "long" in d:
             lo = d["long"]
             lines.append(f"  long   {lo['cycles']} cycles: "
