@@ -151,6 +151,9 @@ BINDINGS, NEED_NOISE, NEED_ROOM = 3, 4, 5
  T_DIRECT, T_PRIMED, T_STEPS, W_NOISE, W_KP, W_KD, W_LAST, W_QUEUE, W_HIST) = range(19)
 T_SIZE = 19
 W_KP_SCALE, W_KD_SCALE = 0, 1
+#: One command block in ``W``: the Plant's five columns (position, velocity, kp, kd,
+#: feed-forward torque), 12 each.
+CMD = 60
 
 
 @_jit
@@ -310,6 +313,18 @@ def _finish_tick(C, T, W, qpos):
 
 
 @_jit
+def _put_command(T, W, at, cmd):
+    """One command block at ``W[at:at + CMD]``: ``cmd``'s positions, velocities and torques
+    with the gains in force (the Plant's ``cols``)."""
+    for i in range(12):
+        W[at + i] = cmd[0, i]
+        W[at + 12 + i] = cmd[1, i]
+        W[at + 24 + i] = W[T[W_KP] + i]
+        W[at + 36 + i] = W[T[W_KD] + i]
+        W[at + 48 + i] = cmd[2, i]
+
+
+@_jit
 def _tick(C, F, T, W, nbuf, cmd, reply, mode, qpos, qvel, fr, tau_a, site_xpos, ctrl, bias,
           foot_of, A, N, fastest, slips, prev, f6, warn, sample, active):
     """PhysicsBus.send as the fast evaluator calls it, in one call: the reply (the joint
@@ -337,33 +352,21 @@ def _tick(C, F, T, W, nbuf, cmd, reply, mode, qpos, qvel, fr, tau_a, site_xpos, 
     for i in range(12):
         q = W[h + i] if T[T_RLAT] else qpos[C[C_QPOS + i]]
         reply[i] = q + W[T[W_NOISE] + i] if T[T_NOISE_ON] else q
-    # Plant.command: the five columns (position, velocity, kp, kd, feed-forward torque),
-    # through the queue
+    # Plant.command: the five columns, through the queue
     last = T[W_LAST]
     lat = T[T_LAT]
     if lat:
         cap = lat + 1
-        e = T[W_QUEUE] + 60 * ((T[T_QHEAD] + T[T_QLEN]) % cap)
-        for i in range(12):
-            W[e + i] = cmd[0, i]
-            W[e + 12 + i] = cmd[1, i]
-            W[e + 24 + i] = W[T[W_KP] + i]
-            W[e + 36 + i] = W[T[W_KD] + i]
-            W[e + 48 + i] = cmd[2, i]
+        _put_command(T, W, T[W_QUEUE] + CMD * ((T[T_QHEAD] + T[T_QLEN]) % cap), cmd)
         T[T_QLEN] += 1
         if T[T_QLEN] > lat:  # the oldest arrives; else the last one stays in force
-            e = T[W_QUEUE] + 60 * T[T_QHEAD]
-            for i in range(60):
+            e = T[W_QUEUE] + CMD * T[T_QHEAD]
+            for i in range(CMD):
                 W[last + i] = W[e + i]
             T[T_QHEAD] = (T[T_QHEAD] + 1) % cap
             T[T_QLEN] -= 1
     else:
-        for i in range(12):
-            W[last + i] = cmd[0, i]
-            W[last + 12 + i] = cmd[1, i]
-            W[last + 24 + i] = W[T[W_KP] + i]
-            W[last + 36 + i] = W[T[W_KD] + i]
-            W[last + 48 + i] = cmd[2, i]
+        _put_command(T, W, last, cmd)
     # Plant._apply: ctrl = kp q* + kd dq* + tau_ff, bias = -kp q - kd dq (real gains)
     for i in range(12):
         kp = W[last + 24 + i] * W[W_KP_SCALE] if mode[i] else 0.0
@@ -706,16 +709,9 @@ class _Advance:
                 self.direct = False
                 self.left = ("the memory guard" if why == GUARD else
                              f"MuJoCo warning(s) {self.warn.tolist()}")
-        if done < n:  # the Plant's own steps (its observer is feas.step: compiled too)
-            step, m, d, obs = plant.mj.mj_step, plant.model, plant.d, plant.observer
-            for _ in range(n - done):
-                plant._limit_torque()
-                step(m, d)
-                if obs is not None:
-                    obs()
-        plant.ticks += 1
-        if plant.reply_latency:
-            plant._history.append(plant.state())
+        # The Plant's own steps for the rest (its observer is feas.step: compiled too).
+        plant.run_steps(n - done)
+        plant.end_period()
 
 
 class _Sender:
@@ -729,20 +725,20 @@ class _Sender:
         self.period = period
         plant = self.plant = period.plant
         lat, rlat = int(plant.latency), int(plant.reply_latency)
-        size = 38 + 60 * (lat + 2) + 12 * (rlat + 1)
+        size = 38 + CMD * (lat + 2) + 12 * (rlat + 1)
         W = self.W = np.zeros(size)
         T = self.T = np.zeros(T_SIZE, dtype=np.int64)
         T[W_NOISE], T[W_KP], T[W_KD], T[W_LAST] = 2, 14, 26, 38
-        T[W_QUEUE] = 98
-        T[W_HIST] = 98 + 60 * (lat + 1)
+        T[W_QUEUE] = 38 + CMD
+        T[W_HIST] = T[W_QUEUE] + CMD * (lat + 1)
         W[W_KP_SCALE], W[W_KD_SCALE] = plant.kp_scale, plant.kd_scale
         W[14:26], W[26:38] = kp, kd
         T[T_TICKS], T[T_LAT], T[T_RLAT], T[T_STEPS] = plant.ticks, lat, rlat, \
             plant.steps_per_cycle
         last = T[W_LAST]
-        W[last:last + 60] = np.concatenate(plant._last)
+        W[last:last + CMD] = np.concatenate(plant._last)
         for j, cols in enumerate(plant._queue):
-            W[T[W_QUEUE] + 60 * j:T[W_QUEUE] + 60 * (j + 1)] = np.concatenate(cols)
+            W[T[W_QUEUE] + CMD * j:T[W_QUEUE] + CMD * (j + 1)] = np.concatenate(cols)
         T[T_QLEN] = len(plant._queue)
         for j, state in enumerate(plant._history):
             W[T[W_HIST] + 12 * j:T[W_HIST] + 12 * (j + 1)] = state[0]
@@ -790,13 +786,8 @@ class _Sender:
             period.left = ("the memory guard" if why == GUARD else
                            f"MuJoCo warning(s) {period.warn.tolist()}")
         plant = self.plant  # the period's other steps, as Plant.advance runs them
-        step, m, d, obs = plant.mj.mj_step, plant.model, plant.d, plant.observer
-        for _ in range(int(self.T[T_STEPS]) - done):
-            plant._limit_torque()
-            step(m, d)
-            if obs is not None:
-                obs()
-        _finish_tick(self.period.C, self.T, self.W, d.qpos)
+        plant.run_steps(int(self.T[T_STEPS]) - done)
+        _finish_tick(self.period.C, self.T, self.W, plant.d.qpos)
 
 
 class _PythonSender:

@@ -163,13 +163,22 @@ class Plant:
 
     def advance(self) -> None:
         """Run exactly one control period of physics under the commands in force."""
+        self.run_steps(self.steps_per_cycle)
+        self.end_period()
+
+    def run_steps(self, n: int) -> None:
+        """``n`` MuJoCo steps, each under the torque-speed line at its start speed and
+        watched by the observer (the compiled tick hands its leftover steps here)."""
         step, m, d = self.mj.mj_step, self.model, self.d
         obs = self.observer
-        for _ in range(self.steps_per_cycle):
+        for _ in range(n):
             self._limit_torque()
             step(m, d)
             if obs is not None:
                 obs()
+
+    def end_period(self) -> None:
+        """A period's end: the tick counted, the joint state kept for a late reply."""
         self.ticks += 1
         if self.reply_latency:
             self._history.append(self.state())
