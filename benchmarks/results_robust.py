@@ -34,7 +34,12 @@ from firmware_tools.model.robot import RobotDescription, load_robot
 from firmware_tools.optimise.executors import make_executor
 from firmware_tools.physics.check import EVALUATORS, check_function
 from firmware_tools.physics.perturb import NOMINAL, random_set
-from firmware_tools.physics.robustness import real_speed, succeeded
+from firmware_tools.physics.robustness import (
+    dynamic_speed,
+    dynamically_succeeded,
+    real_speed,
+    succeeded,
+)
 
 MARKER = "<!-- the table above is written by benchmarks/results_robust.py -->"
 HELD_OUT_SEED = 7919  # never an optimisation seed
@@ -57,14 +62,6 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
     t0 = time.perf_counter()
     res = executor.map(check_function(evaluator, feasibility=False), jobs)
     held_res, kp_res, long = res[:robots], res[robots:robots + len(kps)], res[-1]
-    def dynamic_ok(r) -> bool:  # issue 13's success, without the static rule of issue 18
-        return (not r.fell and r.reason is None and math.isfinite(r.ratio)
-                and r.ratio >= BAR)
-
-    def dynamic_speed(r) -> float:  # issue 13's speed: zero for a fall or a fault only
-        return r.speed if (not r.fell and r.reason is None and math.isfinite(r.speed)) \
-            else 0.0
-
     speeds = np.array([real_speed(r) for r in held_res])
     dyn = np.array([dynamic_speed(r) for r in held_res])
     kp_speeds = np.array([dynamic_speed(r) for r in kp_res])
@@ -77,7 +74,7 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
     return {
         "name": name, "event": gait.event,
         "success": float(np.mean([succeeded(r, BAR) for r in held_res])),
-        "success_dynamic": float(np.mean([dynamic_ok(r) for r in held_res])),
+        "success_dynamic": float(np.mean([dynamically_succeeded(r, BAR) for r in held_res])),
         "static_failures": int(sum(not r.static_ok for r in held_res)),
         "loaded": [med(f"loaded_{i}") for i in range(5)],
         "flight": med("flight"), "outside": med("outside_support"),

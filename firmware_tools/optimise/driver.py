@@ -126,7 +126,7 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
     from firmware_tools.optimise.executors import make_executor
     from firmware_tools.physics.check import check_function
     from firmware_tools.physics.perturb import random_set
-    from firmware_tools.physics.robustness import graded_speed, real_speed
+    from firmware_tools.physics.robustness import dynamic_speed, graded_speed, real_speed
 
     tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
     robots = random_set(robot, opts.robots, opts.seed)
@@ -144,7 +144,7 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
             speeds = np.array([graded_speed(r, bounds.max_flight, bounds.max_outside_support)
                                for r in results])
         elif opts.static == "ignore":
-            speeds = np.array([graded_speed(r, math.inf, math.inf) for r in results])
+            speeds = np.array([dynamic_speed(r) for r in results])
         else:
             speeds = np.array([real_speed(r) for r in results])
         speeds = speeds.reshape(len(todo), len(robots))

@@ -42,15 +42,21 @@ def graded_speed(r: PhysicsResult, max_flight: float, max_outside: float) -> flo
     search no slope while every candidate breaks it (the two-group trots do on every robot,
     docs/RESULTS.md); the report, the success figures and upload's gate still count it a
     failure."""
-    if r.fell or r.reason is not None or not math.isfinite(r.speed):
-        return 0.0
     if r.static_ok:
-        return r.speed
+        return dynamic_speed(r)
     factor = 1.0
     for figure, bound in ((r.flight, max_flight), (r.outside_support, max_outside)):
         if math.isfinite(figure) and figure > bound:
             factor *= (bound / figure) ** 2 if figure > 0 else 1.0
-    return r.speed * factor
+    return dynamic_speed(r) * factor
+
+
+def dynamic_speed(r: PhysicsResult) -> float:
+    """Issue 13's speed of a run: zero for a fall or a fault, the static-walking rule left
+    out (``optimise --static ignore``, and the dynamic columns of docs/RESULTS.md)."""
+    if r.fell or r.reason is not None or not math.isfinite(r.speed):
+        return 0.0
+    return r.speed
 
 
 def _feasibility(res: list[PhysicsResult]) -> dict[str, float | None]:
