@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import os
 import tempfile  # noqa: E402
 
@@ -14,10 +15,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import yaml  # noqa: E402
 
 from firmware_tools.io.paths import packaged  # noqa: E402
 from firmware_tools.model.gait import load_gait  # noqa: E402
-from firmware_tools.model.robot import load_robot  # noqa: E402
+from firmware_tools.model.robot import DEFAULT_ROBOT_PATH, load_robot, robot_from_dict  # noqa: E402,E501
 from firmware_tools.recording.rerun import analytics_off_env, disable_analytics  # noqa: E402
 
 # rerun's analytics: rerun 0.41 ignores RERUN_ANALYTICS and reads
@@ -30,6 +32,15 @@ os.environ.update(analytics_off_env(home=tempfile.mkdtemp(prefix="ft-test-config
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 GAITS = packaged("robot.yaml").parent  # the shipped robot, jig, trots and gaits
+
+
+def robot_with(**sections):
+    """The default robot with ``sections`` merged into its YAML sections, read and checked
+    as the file would be (e.g. ``robot_with(actuator={"stance_feedforward": 0.0})``)."""
+    data = copy.deepcopy(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()))
+    for name, values in sections.items():
+        data.setdefault(name, {}).update(values)
+    return robot_from_dict(data, DEFAULT_ROBOT_PATH)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -128,7 +128,7 @@ def test_a_standing_robots_static_figures_are_the_runtimes(robot, gaits):
                              name="standing")
     from tests.test_static_walking import without_feedforward
 
-    ref, _ = _same_run(stand, without_feedforward(robot), 3, NOMINAL)  # four feet carry it
+    ref, _ = _same_run(stand, without_feedforward(), 3, NOMINAL)  # four feet carry it
     assert ref.static_ok and ref.loaded_4 == 1.0
 
 

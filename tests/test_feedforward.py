@@ -3,8 +3,6 @@ period (sim.reference.steady_cycle_time) that a physics run is compared with."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -13,14 +11,9 @@ from firmware_tools.model.engine import GaitEngine
 from firmware_tools.model.load import GRAVITY, StanceFeedForward, robot_load, support_shares
 from firmware_tools.model.robot import load_robot
 from firmware_tools.sim.reference import simulate, steady_cycle_time
+from tests.conftest import robot_with
 
 ALL = list(range(12))
-
-
-def robot_with(robot, **actuator):
-    extra = dict(robot.extra)
-    extra["actuator"] = {**extra.get("actuator", {}), **actuator}
-    return dataclasses.replace(robot, extra=extra)
 
 
 def start_pose(gait):
@@ -104,9 +97,9 @@ def test_stance_torques_are_minus_j_transpose_f_by_mujocos_jacobian(robot, trot_
 def test_the_load_is_the_robots_weight_times_the_setting(robot):
     mass = robot.m_body + 12 * robot.m_motor + 4 * robot.links.per_leg
     assert robot_load(robot) == pytest.approx(mass * GRAVITY)
-    assert robot_load(robot_with(robot, stance_feedforward=0.5)) == pytest.approx(
+    assert robot_load(robot_with(actuator={"stance_feedforward": 0.5})) == pytest.approx(
         0.5 * mass * GRAVITY)
-    assert not StanceFeedForward(robot_with(robot, stance_feedforward=0.0))(
+    assert not StanceFeedForward(robot_with(actuator={"stance_feedforward": 0.0}))(
         np.zeros((4, 3)), np.ones(4, dtype=bool)).any()
 
 

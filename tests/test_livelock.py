@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from firmware_tools.model.gait import load_gait
-from firmware_tools.model.robot import GROUP, load_robot
+from firmware_tools.model.robot import GROUP
 from firmware_tools.runtime.supervisor import LivelockWatch, SafetyFault
 
 DATA = Path(__file__).parent / "data"
@@ -44,15 +44,11 @@ def test_report_rule_livelocks_and_pair_rule_does_not():
     Without the stance feed-forward (``actuator.stance_feedforward: 0``, as when issue 13
     found the livelock): the feed-forward keeps the loaded legs on their waypoints, and
     this perturbation no longer parts the group's legs enough to show it."""
-    import dataclasses
-
     from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.perturb import Perturbation
+    from tests.conftest import robot_with
 
-    base = load_robot()
-    extra = dict(base.extra)
-    extra["actuator"] = {**extra.get("actuator", {}), "stance_feedforward": 0.0}
-    robot = dataclasses.replace(base, extra=extra)
+    robot = robot_with(actuator={"stance_feedforward": 0.0})
     assert robot.actuator.stance_feedforward == 0.0
     gait = load_gait(DATA / "livelock-sprint.yaml", robot)
     left = Perturbation("CoG 1 cm left", cog=(0.0, 0.01, 0.0))

@@ -8,7 +8,6 @@ virtual bus with ``hil.faults.FlakyBus``.
 
 from __future__ import annotations
 
-import copy
 import subprocess
 import sys
 import time
@@ -16,12 +15,10 @@ import time
 import can
 import numpy as np
 import pytest
-import yaml
 
 from firmware_tools.calibration.file import Calibration, random_mounting
 from firmware_tools.cli import main
 from firmware_tools.io.errors import FileFormatError, UserError
-from firmware_tools.model.robot import DEFAULT_ROBOT_PATH, robot_from_dict
 from firmware_tools.runtime.loop import (
     EXIT_FAULT,
     EXIT_OK,
@@ -43,16 +40,9 @@ from firmware_tools.runtime.supervisor import PreflightError
 from firmware_tools.servos.canbus import ServoBus
 from hil.emulator import EmulatedRobot
 from hil.faults import FlakyBus, SimClock, SimServos
-from tests.conftest import GAITS, REPO_ROOT
+from tests.conftest import GAITS, REPO_ROOT, robot_with
 
 FOLDED = np.tile((0.0, 0.6, 1.6), (4, 1))  # the emulators' limp starting pose
-
-
-def robot_with(**sections):
-    data = copy.deepcopy(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()))
-    for name, values in sections.items():
-        data.setdefault(name, {}).update(values)
-    return robot_from_dict(data, DEFAULT_ROBOT_PATH)
 
 
 class Hook:

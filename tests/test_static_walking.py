@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from firmware_tools.io.errors import FileFormatError
-from firmware_tools.model.robot import StaticBounds, robot_from_dict
+from firmware_tools.model.robot import StaticBounds
 from firmware_tools.physics.support import (
     LOAD_FRACTION,
     new_support,
@@ -24,7 +24,7 @@ from firmware_tools.physics.support import (
     support_fields,
     support_update,
 )
-from tests.conftest import GAITS
+from tests.conftest import GAITS, robot_with
 
 # ------------------------------------------------------------- the support distance
 
@@ -192,22 +192,18 @@ def _standing(gait):
     return gait.with_waypoints(w, name="standing")
 
 
-def without_feedforward(robot):
-    """The robot with no stance feed-forward: a standing "gait" keeps its four feet down
-    while the engine believes a group in the air, whose share the feed-forward would
-    shift onto the other two (model/load.py)."""
-    import dataclasses
-
-    extra = dict(robot.extra)
-    extra["actuator"] = {**extra.get("actuator", {}), "stance_feedforward": 0.0}
-    return dataclasses.replace(robot, extra=extra)
+def without_feedforward():
+    """The default robot with no stance feed-forward: a standing "gait" keeps its four
+    feet down while the engine believes a group in the air, whose share the feed-forward
+    would shift onto the other two (model/load.py)."""
+    return robot_with(actuator={"stance_feedforward": 0.0})
 
 
 def test_a_standing_robot_has_four_feet_loaded_and_the_cg_inside(robot, trot_sprint):
     from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.fast import fast_check
 
-    robot = without_feedforward(robot)
+    robot = without_feedforward()
     stand = _standing(trot_sprint)
     res, summary = physics_run(stand, robot, cycles=20)
     assert summary.exit_code == 0 and not res.fell
@@ -259,17 +255,11 @@ def test_the_shipped_sprint_flies_and_fails_the_rule(robot):
     assert physics_score(res) == 0.0  # the physics fitness's speed: none
     assert "static walking" in res.format_support() and "FAILED" in res.format_support()
     # lax bounds in the robot file let the same run through
-    lax = _robot_with(robot, {"max_flight": 0.5, "max_outside_support": 1.0})
+    lax = robot_with(physics={"max_flight": 0.5, "max_outside_support": 1.0})
     assert lax.sha256 == robot.sha256  # the bounds judge the physics, not the model
     again = fast_check(sprint, lax, cycles=6, feasibility=False)
     assert again.static_ok and again.flight == res.flight
     assert physics_score(again) == again.speed > 0
-
-
-def _robot_with(robot, physics: dict):
-    data = yaml.safe_load((GAITS / "robot.yaml").read_text())
-    data["physics"] = physics
-    return robot_from_dict(data, GAITS / "robot.yaml")
 
 
 @pytest.mark.parametrize("value, words", [
@@ -280,15 +270,15 @@ def _robot_with(robot, physics: dict):
 ])
 def test_the_bounds_are_read_from_the_robot_file(robot, value, words):
     with pytest.raises(FileFormatError) as exc:
-        _robot_with(robot, {"max_flight": value})
+        robot_with(physics={"max_flight": value})
     text = str(exc.value)
     assert words in text and "\n" not in text
     with pytest.raises(FileFormatError, match="physics.max_outside_support"):
-        _robot_with(robot, {"max_outside_support": value})
+        robot_with(physics={"max_outside_support": value})
     with pytest.raises(FileFormatError, match="physics.max_fligth: unknown key"):
-        _robot_with(robot, {"max_fligth": 0.1})
+        robot_with(physics={"max_fligth": 0.1})
     assert robot.static_bounds == StaticBounds(0.02, 0.05)  # the defaults
-    assert _robot_with(robot, {"max_flight": 0.1}).static_bounds == StaticBounds(0.1, 0.05)
+    assert robot_with(physics={"max_flight": 0.1}).static_bounds == StaticBounds(0.1, 0.05)
 
 
 def test_a_bad_bound_is_one_line_from_the_cli(tmp_path):
@@ -330,7 +320,7 @@ def test_robust_fitness_counts_a_flying_draw_as_zero(robot):
     cand = sprint.waypoints[None]
     strict = scorer(sprint.rp, robot, "sprint", "robust", workers=1, template=sprint,
                     physics_cycles=2, robust=opts)(cand)
-    lax_robot = _robot_with(robot, {"max_flight": 1.0, "max_outside_support": 1.0})
+    lax_robot = robot_with(physics={"max_flight": 1.0, "max_outside_support": 1.0})
     lax = scorer(sprint.rp, lax_robot, "sprint", "robust", workers=1, template=sprint,
                  physics_cycles=2, robust=opts)(cand)
     assert strict[0] == pytest.approx(-penalty, abs=1e-12)
