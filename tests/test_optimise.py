@@ -104,6 +104,7 @@ def test_ga_mutates_every_child_and_keeps_the_elite(robot, trot_sprint):
         (["--generations", "0"], "--generations must be at least 1"),
         (["--sigma0", "-1"], "--sigma0 must be a positive number"),
         (["--optimiser", "ga", "--elite", "95"], "--elite must be in"),
+        (["--fitness", "robust", "--success-bar", "-0.5"], "--success-bar -0.5: expected"),
     ],
 )
 def test_impossible_options_fail_with_one_line(tmp_path, args, words):

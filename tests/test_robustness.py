@@ -124,6 +124,36 @@ def test_robust_fitness_is_the_low_quantile_over_the_same_robots(robot, trot_rot
     assert got[1] == -np.inf
 
 
+def test_robust_fitness_with_a_success_bar_grades_the_slow_robots(robot, trot_rotation):
+    """``--success-bar``: a draw under the bar (of the model's steady speed) keeps its
+    speed times (ratio / bar)^4, a draw over it its speed; checked against runs made here,
+    with a bar between the draws' ratios so both cases occur."""
+    from firmware_tools.optimise.driver import PHYSICS_PENALTY_WEIGHT, RobustOptions, scorer
+    from firmware_tools.physics.check import physics_check
+    from firmware_tools.sim.reference import simulate
+
+    runs = [physics_check(trot_rotation, robot, cycles=2, perturbation=p)
+            for p in random_set(robot, 3, 9)]
+    ratios = sorted(r.ratio for r in runs)
+    assert ratios[0] < ratios[-1]
+    bar = (ratios[0] + ratios[-1]) / 2  # one draw under it at least, one over
+    opts = RobustOptions(robots=3, quantile=0.5, seed=9, static="ignore", bar=bar)
+    score = scorer(trot_rotation.rp, robot, "rotation", "robust", workers=1,
+                   template=trot_rotation, physics_cycles=2, robust=opts)
+    got = score(trot_rotation.waypoints[None])
+    speeds = []
+    for r in runs:
+        v = 0.0 if (r.fell or r.reason) else r.speed
+        speeds.append(v if r.ratio >= bar else v * (r.ratio / bar) ** 4)
+    ev = simulate(trot_rotation, robot, fitness="grounded")
+    want = float(np.quantile(speeds, 0.5)) - PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score)
+    assert got[0] == pytest.approx(want, abs=1e-12)
+    plain = scorer(trot_rotation.rp, robot, "rotation", "robust", workers=1,
+                   template=trot_rotation, physics_cycles=2,
+                   robust=RobustOptions(robots=3, quantile=0.5, seed=9, static="ignore"))
+    assert got[0] <= plain(trot_rotation.waypoints[None])[0]
+
+
 @pytest.mark.parametrize("static", ["graded", "ignore"])
 def test_robust_fitness_scores_a_static_failure_as_asked(robot, trot_rotation, static):
     """``--static graded``: a draw that only breaks the static-walking rule keeps its speed

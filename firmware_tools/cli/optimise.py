@@ -54,6 +54,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    "times (bound / figure)^2, which gives a search a slope towards static "
                    "walking while every candidate breaks it; or ignore: its speed (the "
                    "robust fitness before the rule; the report still counts it a failure)")
+    p.add_argument("--success-bar", type=float, default=0.0, metavar="RATIO",
+                   help="--fitness robust: a robot on which the gait makes less than RATIO of "
+                   "its model speed keeps its speed times (ratio / RATIO)^4, so the search "
+                   "scores what the robustness report calls a success (0.7 is its bar; "
+                   "default 0: the speed alone)")
     p.add_argument("--quantile", type=float, default=0.2,
                    help="--fitness robust: the quantile of the speeds that scores (0.2)")
     p.add_argument("--recheck", type=int, default=32,
@@ -171,6 +176,9 @@ def run(args: argparse.Namespace) -> int:
     if args.robots < 1 or not 0.0 <= args.quantile <= 1.0:
         raise UserError(f"--robots must be at least 1 and --quantile in [0, 1], got "
                         f"{args.robots} and {args.quantile}")
+    if not 0.0 <= args.success_bar <= 1.5:
+        raise UserError(f"--success-bar {args.success_bar}: expected a share of the model's "
+                        "speed in [0, 1.5] (0.7 is the robustness report's bar; 0: off)")
     if args.cluster and not physical:
         raise UserError("--cluster runs physics checks: use it with --fitness physics or "
                         "robust (the model's fitnesses run compiled on this machine's cores)")
@@ -211,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
                           physics_cycles=args.physics_cycles, sync=args.sync,
                           executor=executor if physical else None,
                           robust=RobustOptions(args.robots, args.quantile, args.seed,
-                                               args.static),
+                                               args.static, args.success_bar),
                           evaluator=args.evaluator)
     finally:
         executor.close()
@@ -236,6 +244,7 @@ def run(args: argparse.Namespace) -> int:
             "robots": args.robots if args.fitness == "robust" else None,
             "quantile": args.quantile if args.fitness == "robust" else None,
             "static": args.static if args.fitness == "robust" else None,
+            "success_bar": args.success_bar if args.fitness == "robust" else None,
             "population": opt.population,
             "generations": generations,
             "budget": args.budget,

@@ -63,6 +63,9 @@ class RobustOptions:
     #: ``graded``: its speed times (bound / figure)² (physics/robustness.py graded_speed),
     #: or ``ignore``: its speed (issue 13's robust fitness, before the rule).
     static: str = "zero"
+    #: ``--success-bar``: a draw below this fraction of the model's speed keeps its speed
+    #: times (ratio / bar)^4 (physics/robustness.py bar_credited); 0: the speed alone.
+    bar: float = 0.0
 
 
 def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: str,
@@ -82,7 +85,8 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
 
     ``robust`` is the ``robust.quantile`` of the physics speed over ``robust.robots``
     random plausible robots (physics/perturb.py; the same robots for every candidate:
-    common random numbers), a fall, stall, livelock or fault counting as zero speed,
+    common random numbers), a fall, stall, livelock or fault counting as zero speed (and,
+    with ``robust.bar``, a draw under that share of the model's speed graded down),
     less the grounded penalty ten times over; ``-inf`` when invalid in the model.
 
     ``evaluator``: the physics evaluator of both (physics/check.py ``EVALUATORS``: ``fast``,
@@ -126,7 +130,12 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
     from firmware_tools.optimise.executors import make_executor
     from firmware_tools.physics.check import check_function
     from firmware_tools.physics.perturb import random_set
-    from firmware_tools.physics.robustness import dynamic_speed, graded_speed, real_speed
+    from firmware_tools.physics.robustness import (
+        bar_credited,
+        dynamic_speed,
+        graded_speed,
+        real_speed,
+    )
 
     tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
     robots = random_set(robot, opts.robots, opts.seed)
@@ -147,6 +156,9 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
             speeds = np.array([dynamic_speed(r) for r in results])
         else:
             speeds = np.array([real_speed(r) for r in results])
+        if opts.bar > 0.0:
+            speeds = np.array([bar_credited(v, r, opts.bar) for v, r in zip(speeds, results,
+                                                                          strict=True)])
         speeds = speeds.reshape(len(todo), len(robots))
         out = np.full(len(cands), -np.inf)
         for row, i in enumerate(todo):

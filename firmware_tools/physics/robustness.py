@@ -59,6 +59,22 @@ def dynamic_speed(r: PhysicsResult) -> float:
     return r.speed
 
 
+#: ``optimise --success-bar``: a run below the bar keeps its speed times (ratio / bar) to
+#: this power, so 10 % under the bar costs a third of its speed: steep enough that a
+#: search stops trading the slow robots for the fast ones, graded so it has a slope.
+BAR_POWER = 4
+
+
+def bar_credited(speed: float, r: PhysicsResult, bar: float) -> float:
+    """``speed`` (a run's scored speed), times ``(ratio / bar) ** BAR_POWER`` when the run
+    made less than ``bar`` of the model's speed (at its steady period): the robust fitness
+    with ``--success-bar``, which scores what issue 13's success counts (a run at 50 % of
+    the model's speed is not a success however fast it is) rather than the speed alone."""
+    if bar <= 0.0 or speed <= 0.0 or not math.isfinite(r.ratio) or r.ratio >= bar:
+        return speed
+    return speed * (max(r.ratio, 0.0) / bar) ** BAR_POWER
+
+
 def _feasibility(res: list[PhysicsResult]) -> dict[str, float | None]:
     """The runs' feasibility figures (physics/feasibility.py): the worst over the runs of
     the peaks, the median of the typical ones."""
