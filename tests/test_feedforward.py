@@ -194,3 +194,31 @@ def test_the_steady_period_is_what_the_runtime_runs_on_ideal_servos(robot, name)
     steady = steady_cycle_time(gait, robot)
     assert period == pytest.approx(steady, abs=1.0 / settings.rate), (period, steady)
     assert steady > simulate(gait, robot).cycle_time
+
+
+# ------------------------------------------------------------------ the reach tolerance
+def test_a_droop_the_feedforward_leaves_is_inside_the_reach_tolerance(robot):
+    """What the feed-forward does not carry (this held-out robot's CoG, masses, gains and
+    torque differ from the description) leaves a loaded knee 0.03-0.05 rad off its
+    waypoint. At the former ``reach_tol`` of 0.03 rad the leg waits for a servo that
+    never gets closer and the supervisor stops the run; at the default (0.05 rad,
+    docs/DECISIONS.md) the same gait on the same robot walks its 20 cycles."""
+    pytest.importorskip("mujoco")
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.physics.fast import fast_check
+    from firmware_tools.physics.perturb import random_set
+    from firmware_tools.runtime.settings import RuntimeSettings
+    from tests.conftest import REPO_ROOT
+
+    assert RuntimeSettings().reach_tol == 0.05
+    gait = load_gait(REPO_ROOT / "gaits" / "stage3" / "sprint-robust8.yaml", robot)
+    pert = random_set(robot, 22, 7919)[21]  # benchmarks/sprint_losses.py's held-out robots
+    tight = fast_check(gait, robot, cycles=20, perturbation=pert, feasibility=False,
+                       reach_tol=0.03)
+    assert tight.reason is not None and "did not reach its waypoint" in tight.reason
+    assert "q3" in tight.reason  # a knee
+    off = float(tight.reason.split("off by ")[1].split(" rad")[0])
+    assert 0.03 < off < 0.05
+    run = fast_check(gait, robot, cycles=20, perturbation=pert, feasibility=False)
+    assert run.reason is None and not run.fell and run.cycles == 20, run.format()
+    assert run.ratio > tight.ratio

@@ -41,9 +41,11 @@ def test_report_rule_livelocks_and_pair_rule_does_not():
     issue 13's perturbations. The report's rule lifts one group again and again while the
     other is held down and dragged; the pair rule never does, and walks faster.
 
-    Without the stance feed-forward (``actuator.stance_feedforward: 0``, as when issue 13
-    found the livelock): the feed-forward keeps the loaded legs on their waypoints, and
-    this perturbation no longer parts the group's legs enough to show it."""
+    As when issue 13 found the livelock: without the stance feed-forward
+    (``actuator.stance_feedforward: 0``) and at the former reach tolerance (0.03 rad).
+    The feed-forward keeps the loaded legs on their waypoints, and the tolerance of 0.05
+    lets a drooping leg move on: with either, this perturbation no longer parts the
+    group's legs enough to show it."""
     from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.perturb import Perturbation
     from tests.conftest import robot_with
@@ -53,9 +55,9 @@ def test_report_rule_livelocks_and_pair_rule_does_not():
     gait = load_gait(DATA / "livelock-sprint.yaml", robot)
     left = Perturbation("CoG 1 cm left", cog=(0.0, 0.01, 0.0))
     report, rs = physics_run(gait.with_waypoints(gait.waypoints, sync="report"), robot,
-                             cycles=20, perturbation=left)
+                             cycles=20, perturbation=left, reach_tol=0.03)
     pair, ps = physics_run(gait.with_waypoints(gait.waypoints, sync="pair"), robot, cycles=20,
-                           perturbation=left)
+                           perturbation=left, reach_tol=0.03)
     # the report's rule: a group lifts off again with no lift-off of the other in between
     assert repeated_lift_offs(rs.events) >= 3, rs.events[:20]
     # the pair rule: every group lift-off follows one of the other group, no livelock

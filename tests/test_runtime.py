@@ -463,13 +463,14 @@ def test_intermittent_missing_and_garbage_replies_are_ridden_out(robot, trot_spr
 
 
 def test_late_replies_are_replies(robot, trot_sprint):
-    """A servo whose replies are those to the command 6 ticks before: nothing is missed,
+    """A servo whose replies are those to the command 10 ticks before: nothing is missed,
     the legs wait for the feedback, so the cycle takes longer than the simulator's. (At
-    v_m 3 a reply 3 ticks late lags 0.045 rad at most, and the legs' waits for their pair
-    absorb it: 6 ticks, the 0.09 rad of 3 ticks at the former v_m 6.)"""
+    v_m 3 and 200 Hz a reply k ticks late lags 0.015 k rad; within ``reach_tol`` (0.05)
+    that is about k - 3 ticks of waiting per waypoint, which the legs' waits for their
+    pair absorb up to 6 ticks late: 10 ticks, 0.15 rad, under ``track_tol``.)"""
     s = RuntimeSettings(cycles=1)
     summary, _, _ = ideal_run(robot, trot_sprint, s,
-                              lambda sv, rt: sv.inject(4, "late", ticks=6))
+                              lambda sv, rt: sv.inject(4, "late", ticks=10))
     assert summary.exit_code == EXIT_OK and summary.missed_replies == 0
     ev = simulate(trot_sprint, robot)
     cycle = next(n for n, e in summary.events if e.kind == "cycle")

@@ -119,6 +119,9 @@ def read_all(bus: Servos, tries: int = 4) -> CycleResult:
     return read_answering(bus, tries - 1)
 
 
+JOG_TOL = 0.03  # rad: a jog's arrival tolerance by default
+
+
 @dataclass(frozen=True)
 class JogOptions:
     """How a jog moves: speed (rad/s), gains, arrival tolerance (rad), hold (s; 0 release
@@ -127,7 +130,7 @@ class JogOptions:
     speed: float
     kp: float
     kd: float
-    tol: float = 0.03
+    tol: float = 0.03  # JOG_TOL
     hold: float = 0.0
     rate: float = 200.0
 
@@ -137,7 +140,9 @@ def jog_options(robot: RobotDescription, speed: float | None = None, kp: float |
                 rate: float = 200.0) -> JogOptions:
     """Check the user's options against the robot description, with bounded defaults:
     speed 0.1·v_m (at most 0.5·v_m), kp 0.25·run_kp (at most run_kp), kd run_kd (within
-    the actuator's kd range), tolerance the runtime's reach_tol (at most 0.2 rad)."""
+    the actuator's kd range), tolerance :data:`JOG_TOL` (at most 0.2 rad): an unloaded
+    joint moved by hand is held to less than a gait's ``reach_tol``, which allows for the
+    droop of a loaded stance leg."""
     act = robot.actuator
     vmax = MAX_SPEED_FRACTION * robot.v_m
     speed = DEFAULT_SPEED_FRACTION * robot.v_m if speed is None else speed
@@ -153,7 +158,7 @@ def jog_options(robot: RobotDescription, speed: float | None = None, kp: float |
     if not (lo <= kd <= hi):
         raise UserError(f"--kd must be within the actuator's kd range [{lo:g}, {hi:g}] "
                         f"N·m·s/rad, got {kd}")
-    tol = RuntimeSettings().reach_tol if tol is None else tol
+    tol = JOG_TOL if tol is None else tol
     if not (0 < tol <= 0.2):
         raise UserError(f"--tol must be above 0 and at most 0.2 rad, got {tol}")
     if not (hold >= 0) or math.isnan(hold):

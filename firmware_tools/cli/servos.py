@@ -67,8 +67,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    "most run_kp)")
     j.add_argument("--kd", type=float, help="damping gain (default actuator.run_kd)")
     j.add_argument("--tol", type=float, metavar="RAD",
-                   help="the joint must arrive within this (default 0.03 rad, the runtime's "
-                   "reach tolerance)")
+                   help="the joint must arrive within this (default 0.03 rad; a gait's reach "
+                   "tolerance, 0.05 rad, allows for a loaded stance leg's droop)")
     j.add_argument("--hold", type=float, nargs="?", const=math.inf, default=0.0, metavar="S",
                    help="after arriving, hold the joint (S seconds, or until Ctrl-C without S); "
                    "default: release it at once")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -277,11 +277,15 @@ def physics_result(gait: GaitTable, cycles: int, m: np.ndarray, summary_cycles: 
         **static)
 
 
-def physics_settings(rate: float, cycles: int) -> RuntimeSettings:
+def physics_settings(rate: float, cycles: int,
+                     reach_tol: float | None = None) -> RuntimeSettings:
     """The runtime's settings for a physics run (no missed replies or overruns: simulated
-    time), shared by both evaluators."""
-    return RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
-                           missed_ticks=10**6, overrun_streak=10**9)
+    time), shared by both evaluators; ``reach_tol`` (rad) instead of the runtime's own
+    when given (benchmarks/sprint_losses.py sweeps it; the livelock test runs the
+    former 0.03)."""
+    s = RuntimeSettings(rate=rate, cycles=cycles, settle_time=0.2, stop_timeout=3.0,
+                        missed_ticks=10**6, overrun_streak=10**9)
+    return s if reach_tol is None else replace(s, reach_tol=float(reach_tol))
 
 
 class _Observer:
@@ -399,16 +403,17 @@ def physics_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
 
 def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
                 rate: float = 200.0, recorder: object = None,
-                perturbation: Perturbation | None = None
+                perturbation: Perturbation | None = None, reach_tol: float | None = None
                 ) -> tuple[PhysicsResult, RunSummary]:
-    """:func:`physics_check`, with the runtime's own summary (its engine events by tick)."""
+    """:func:`physics_check`, with the runtime's own summary (its engine events by tick);
+    ``reach_tol`` as :func:`physics_settings`."""
     pert = perturbation or NOMINAL
     pm = PhysicsModel(pert.robot(robot), **pert.model_options(robot))
     d, z0 = start_state(pm, gait)
     feas = Feasibility(pm, d)
     bus = PhysicsBus(pm, d, rate, **pert.bus_options(), observer=feas.step)
     obs = _Observer(pm, d, z0, cycles, recorder, feas)
-    settings = physics_settings(rate, cycles)
+    settings = physics_settings(rate, cycles, reach_tol)
     # A calibration error: the runtime believes the identity mounting, the joints sit off.
     cal = Calibration(pert.calibration_error(), np.ones((4, 3), dtype=int), robot.reference())
     rt = Runtime(gait, robot, cal, bus, settings, obs,

@@ -576,7 +576,7 @@ def _fault_text(kind: int, I: np.ndarray, S: np.ndarray, robot: RobotDescription
 
 def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
              rate: float = 200.0, perturbation: Perturbation | None = None,
-             events: bool = True, feasibility: bool = True
+             events: bool = True, feasibility: bool = True, reach_tol: float | None = None
              ) -> tuple[PhysicsResult, RunSummary]:
     """The physics check of ``gait`` (as :func:`~firmware_tools.physics.check.physics_run`)
     with the runtime's rules compiled; the summary carries the engine events by tick
@@ -586,9 +586,12 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     reference does (physics/feasibility.py); without it they are NaN and the run is the
     same (the sampling only reads the physics) but costs less than half (a Python
     observer per MuJoCo step): what the optimiser's fitnesses, which do not use them,
-    ask for."""
+    ask for.
+
+    ``reach_tol``: the runtime's reach tolerance in rad instead of its default
+    (``benchmarks/sprint_losses.py`` sweeps it)."""
     pert = perturbation or NOMINAL
-    settings = physics_settings(rate, cycles)
+    settings = physics_settings(rate, cycles, reach_tol)
     slot = _slot(robot, pert)
     pm = slot.pm
     slot.restore()
@@ -722,10 +725,10 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
 
 def fast_check(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
                rate: float = 200.0, perturbation: Perturbation | None = None,
-               feasibility: bool = True) -> PhysicsResult:
+               feasibility: bool = True, reach_tol: float | None = None) -> PhysicsResult:
     """:func:`~firmware_tools.physics.check.physics_check` on the fast evaluator."""
     return fast_run(gait, robot, cycles, rate, perturbation, events=False,
-                    feasibility=feasibility)[0]
+                    feasibility=feasibility, reach_tol=reach_tol)[0]
 
 
 def fast_one(args: tuple) -> PhysicsResult:

@@ -10,7 +10,7 @@ class RuntimeSettings:
     rate: float = 200.0  # Hz
     cycles: int | None = None  # stop after this many gait cycles ...
     duration: float | None = None  # ... or this many seconds of gait
-    reach_tol: float = 0.03  # rad: feedback this close to a waypoint counts as reached
+    reach_tol: float = 0.05  # rad: feedback this close to a waypoint counts as reached
     start_speed: float = 1.0  # rad/s, the move to the start pose
     settle_time: float = 0.2  # s held at the start pose, and four feet down at the end
     missed_ticks: int = 20  # a servo missing this many replies in a row is a fault
