@@ -53,8 +53,8 @@ def _kp_robot(robot: RobotDescription, kp: float) -> RobotDescription:
 
 
 def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cycles: int,
-            executor: object, evaluator: str = "fast") -> dict:
-    held = random_set(robot, robots, HELD_OUT_SEED)
+            executor: object, evaluator: str = "fast", seed: int = HELD_OUT_SEED) -> dict:
+    held = random_set(robot, robots, seed)
     jobs = [(gait, robot, cycles, 200.0, p) for p in held]
     kps = [round(19.0 + 0.1 * i, 1) for i in range(21)]
     jobs += [(gait, _kp_robot(robot, kp), cycles, 200.0, NOMINAL) for kp in kps]
@@ -92,12 +92,12 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
     }
 
 
-def table(rows: list[dict], robots: int, cycles: int) -> str:
+def table(rows: list[dict], robots: int, cycles: int, seed: int = HELD_OUT_SEED) -> str:
     unit = {"sprint": "m/s", "rotation": "rad/s"}
     out = [f"Machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}.",
            "",
            f"Held-out robots: {robots} random plausible robots (`randomise:` ranges of the "
-           f"default robot, seed {HELD_OUT_SEED}, never used while optimising), {cycles} "
+           f"default robot, seed {seed}, never used while optimising), {cycles} "
            f"cycles each at 200 Hz. Success: no fall, no fault, at least {BAR:.0%} of the "
            "model's speed. Speeds count a fall or a fault as 0. `run_kp` scan: 19.0 to 21.0 "
            "in 0.1 steps on the nominal robot; spread: the larger distance of the 10th and "
@@ -148,6 +148,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--evaluator", choices=EVALUATORS, default="fast",
                     help="physics evaluator (the same runs either way: test_fast_physics)")
+    ap.add_argument("--seed", type=int, default=HELD_OUT_SEED,
+                    help=f"seed of the held-out robots ({HELD_OUT_SEED}; another one checks "
+                    "that the table is not one lucky set)")
     ap.add_argument("--write", action="store_true", help="write docs/RESULTS.md")
     args = ap.parse_args()
     robot = load_robot()
@@ -158,13 +161,14 @@ def main() -> None:
     with make_executor(None, args.workers) as ex:
         for name, path in named:
             gait = load_gait(Path(path), robot)
-            rows.append(measure(name, gait, robot, args.robots, args.cycles, ex, args.evaluator))
+            rows.append(measure(name, gait, robot, args.robots, args.cycles, ex, args.evaluator,
+                                args.seed))
             r = rows[-1]
             print(f"{name}: dynamic success {r['success_dynamic']:.0%} (with the static rule "
                   f"{r['success']:.0%}), median {r['median_dynamic']:.4f}, kp spread "
                   f"±{r['kp_spread']:.0%}, 60-cycle yaw {r['long_yaw']:+.1f}° "
                   f"({r['seconds']:.0f} s)", flush=True)
-    text = table(rows, args.robots, args.cycles)
+    text = table(rows, args.robots, args.cycles, args.seed)
     print(text)
     if args.write:
         doc = REPO_ROOT / "docs" / "RESULTS.md"

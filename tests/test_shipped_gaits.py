@@ -25,7 +25,8 @@ def test_shipped_gait_is_valid_penalty_free_and_faster_than_its_trot(robot, even
     prov = gait.provenance
     assert prov["tool"] == "firmware-tools optimise"
     assert prov["options"]["fitness"] in ("grounded", "physics", "robust")
-    assert prov["command"].startswith(f"firmware-tools optimise --event {event}")
+    assert prov["command"].startswith("firmware-tools optimise ")
+    assert f" --event {event} " in prov["command"]
     assert gait.evaluation["score"] == pytest.approx(ev.score, abs=1e-12)
 
 

@@ -5,47 +5,47 @@ rp: [true, true, true, true, true, false, false]
 sync: pair
 legs:
   FL:
-  - [0.2668794735339278, 0.2795716477484775, 1.5685193648591842]
-  - [0.08631247339483794, 0.29415274896501975, 1.6074322052586063]
-  - [0.027187981103864445, 0.3168589143243718, 1.5979844226691053]
-  - [-0.0729926026202846, 0.3113124911152951, 1.6060341359471493]
-  - [-0.34818909275337073, 0.32076788031397535, 1.6157947613851855]
-  - [-0.1029789666589711, 0.12387982007781356, 1.859876861007462]
-  - [0.05104479274988479, 0.06677077597398837, 1.8044478616079478]
+  - [0.2677653159522123, 0.27798614664376536, 1.5687223004498416]
+  - [0.08976454012571751, 0.29208889398489407, 1.6073264678317682]
+  - [0.030438067237409796, 0.32030419066941557, 1.6011700971427567]
+  - [-0.07021236739257884, 0.3116392931129898, 1.607371510228804]
+  - [-0.3459704949881652, 0.3153195490603145, 1.6129482056905438]
+  - [-0.10251010146816521, 0.1203025707596578, 1.8568378953857623]
+  - [0.04733924815600071, 0.06730382190235143, 1.8071884326116516]
   FR:
-  - [0.3246976476087319, 0.3020848688478904, 1.640618415025328]
-  - [0.1231518879042192, 0.3391504523736641, 1.5986246725896562]
-  - [-0.014489976848395548, 0.3204901068148259, 1.6091475560018051]
-  - [-0.08901979169768626, 0.3041821073892353, 1.61745079410686]
-  - [-0.298858652603537, 0.3027875921164426, 1.5438644698010942]
-  - [-0.06568273037804762, 0.1121032381427262, 1.7830244543671168]
-  - [0.11390451464410846, 0.10182155531191077, 1.773755288186043]
+  - [0.3267541829209949, 0.3019361590029425, 1.6390254227673096]
+  - [0.11787407247256812, 0.337962341789118, 1.5944140271008882]
+  - [-0.016796585383768135, 0.3167043555032004, 1.6094002887493781]
+  - [-0.08794462735692933, 0.3046484207866939, 1.6169199214523127]
+  - [-0.3025885708645182, 0.2993116279940402, 1.5453703349393677]
+  - [-0.06293289928424835, 0.11246063442655456, 1.7826568050678957]
+  - [0.11307587443206697, 0.10214797485607366, 1.7805448208466834]
   RL:
-  - [0.3246976476087319, 0.3020848688478904, 1.640618415025328]
-  - [0.1231518879042192, 0.3391504523736641, 1.5986246725896562]
-  - [-0.014489976848395548, 0.3204901068148259, 1.6091475560018051]
-  - [-0.08901979169768626, 0.3041821073892353, 1.61745079410686]
-  - [-0.298858652603537, 0.3027875921164426, 1.5438644698010942]
-  - [-0.06568273037804762, 0.1121032381427262, 1.7830244543671168]
-  - [0.11390451464410846, 0.10182155531191077, 1.773755288186043]
+  - [0.3267541829209949, 0.3019361590029425, 1.6390254227673096]
+  - [0.11787407247256812, 0.337962341789118, 1.5944140271008882]
+  - [-0.016796585383768135, 0.3167043555032004, 1.6094002887493781]
+  - [-0.08794462735692933, 0.3046484207866939, 1.6169199214523127]
+  - [-0.3025885708645182, 0.2993116279940402, 1.5453703349393677]
+  - [-0.06293289928424835, 0.11246063442655456, 1.7826568050678957]
+  - [0.11307587443206697, 0.10214797485607366, 1.7805448208466834]
   RR:
-  - [0.2668794735339278, 0.2795716477484775, 1.5685193648591842]
-  - [0.08631247339483794, 0.29415274896501975, 1.6074322052586063]
-  - [0.027187981103864445, 0.3168589143243718, 1.5979844226691053]
-  - [-0.0729926026202846, 0.3113124911152951, 1.6060341359471493]
-  - [-0.34818909275337073, 0.32076788031397535, 1.6157947613851855]
-  - [-0.1029789666589711, 0.12387982007781356, 1.859876861007462]
-  - [0.05104479274988479, 0.06677077597398837, 1.8044478616079478]
+  - [0.2677653159522123, 0.27798614664376536, 1.5687223004498416]
+  - [0.08976454012571751, 0.29208889398489407, 1.6073264678317682]
+  - [0.030438067237409796, 0.32030419066941557, 1.6011700971427567]
+  - [-0.07021236739257884, 0.3116392931129898, 1.607371510228804]
+  - [-0.3459704949881652, 0.3153195490603145, 1.6129482056905438]
+  - [-0.10251010146816521, 0.1203025707596578, 1.8568378953857623]
+  - [0.04733924815600071, 0.06730382190235143, 1.8071884326116516]
 robot:
   name: default
   sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
 provenance:
   tool: firmware-tools optimise
   version: 0.1.0
-  command: firmware-tools optimise --event rotation --fitness robust --static ignore --robots 8 --physics-cycles
-    6 --budget 150 --sigma0 0.002 --symmetric --seed 0 --from firmware_tools/data/rotation.yaml --out
-    /tmp/exp/opt2/rotation.yaml --name rotation --recheck 32 --workers 1 --history /tmp/exp/opt2/rotation.history.csv
-    --plot /tmp/exp/opt2/rotation.history.png
+  command: firmware-tools optimise --symmetric --seed 0 --quiet --event rotation --fitness robust --static
+    ignore --robots 8 --physics-cycles 6 --budget 150 --sigma0 0.002 --recheck 32 --from gaits/stage3/rotation-physics20.yaml
+    --out firmware_tools/data/rotation.yaml --name rotation --history gaits/rotation.history.csv --plot
+    gaits/rotation.history.png
   optimiser: cmaes
   options:
     event: rotation
@@ -56,6 +56,7 @@ provenance:
     robots: 8
     quantile: 0.2
     static: ignore
+    success_bar: 0.0
     population: 15
     generations: null
     budget: 150
@@ -66,80 +67,80 @@ provenance:
   seed: 0
   start:
     name: rotation
-    file: rotation.yaml
+    file: rotation-physics20.yaml
   robot_sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
   evaluations: 150
-  created: '2026-12-13T20:19:44+00:00'
+  created: '2026-12-13T22:31:35+00:00'
 evaluation:
   event: rotation
   fitness: grounded
   valid: true
-  score: 1.4539458534877983
-  speed: 1.4539458534877983
+  score: 1.4821647947722827
+  speed: 1.4821647947722827
   penalty: 0.0
   stability_penalty: 0.0
   ground_penalty: 0.0
-  cycle_time: 0.365
+  cycle_time: 0.36
   reason: null
-  max_level: 0.0016441127835842284
-  max_slip: 0.0029567501372103067
-  steps: 73
-  report_score: 1.4539458534877983
-  grounded_score: 1.4539458534877983
+  max_level: 0.0014717764714253095
+  max_slip: 0.002898197987881934
+  steps: 72
+  report_score: 1.4821647947722827
+  grounded_score: 1.4821647947722827
   physics:
     gait: rotation
     event: rotation
     cycles: 20
-    time: 8.625000000000542
-    cycle_time: 0.4312500000000271
-    model_cycle_time: 0.435
-    distance: 8.912546330192533e-05
-    drift: -0.00013373457939990584
-    yaw: 10.995998457533474
-    speed: 1.274898371887859
-    model_speed: 1.219977555225394
-    ratio: 1.0450178910482646
-    max_roll: 0.0031416832658269322
-    max_pitch: 0.0030692772859384765
-    max_slip: 0.0034036007103405274
+    time: 8.525000000000597
+    cycle_time: 0.4262500000000299
+    model_cycle_time: 0.43
+    distance: 2.311531945640028e-05
+    drift: 4.377127958241073e-05
+    yaw: 11.120565384116318
+    speed: 1.3044651476968374
+    model_speed: 1.2408821537628412
+    ratio: 1.0512401550309896
+    max_roll: 0.0026813195530236574
+    max_pitch: 0.002627937164293521
+    max_slip: 0.0029617470546105212
     fell: false
     reason: null
     peak_torque: 1.4
     peak_torque_ratio: 1.0
-    saturated: 0.1086280193236715
-    peak_joint_speed: 4.559757412230227
-    joint_speed_p95: 4.374033868179683
-    airborne: 0.0657391304347826
-    slip_median: 0.0033672912565581073
-    slip_max: 0.4441031423772062
-    impact: 7.441204670143968
-    loaded_0: 0.08227114716106605
-    loaded_1: 0.03302433371958285
-    loaded_2: 0.8847045191193511
+    saturated: 0.10943304007820137
+    peak_joint_speed: 4.574650200767594
+    joint_speed_p95: 4.382806211442437
+    airborne: 0.07120234604105571
+    slip_median: 0.0034744488422414686
+    slip_max: 0.41528443193800607
+    impact: 6.8489458228659
+    loaded_0: 0.05920281359906213
+    loaded_1: 0.022274325908558032
+    loaded_2: 0.9185228604923799
     loaded_3: 0.0
     loaded_4: 0.0
-    flight: 0.08227114716106605
-    outside_support: 0.11529548088064889
+    flight: 0.05920281359906213
+    outside_support: 0.08147713950762016
     longest_flight: 0.01
     static_ok: false
-    static_reason: no foot loaded 8.2% of the gait's ticks, above physics.max_flight 2.0%; CG outside
-      the loaded feet's support (by more than contact.d_zs) 11.5% of the ticks, above physics.max_outside_support
+    static_reason: no foot loaded 5.9% of the gait's ticks, above physics.max_flight 2.0%; CG outside
+      the loaded feet's support (by more than contact.d_zs) 8.1% of the ticks, above physics.max_outside_support
       5.0%
   robustness:
     cycles: 20
     seed: 1000003
-    motion_sha256: ec2932a3027b1360966d35e60545bc780c2c6e470ecb42b7b85dcb193e907b02
+    motion_sha256: 473ae3102f550d9af43ae536f594f923c448add67c0f3e4f4371ad885eca158e
     fixed:
       runs: 20
       success_50: 0.0
       success_70: 0.0
-      dynamic_success_70: 0.95
+      dynamic_success_70: 1.0
       falls: 0
-      faults: 1
+      faults: 0
       static_failures: 20
-      flight_median: 0.09117404215592909
-      outside_support_median: 0.11529548088064889
-      longest_flight: 0.03
+      flight_median: 0.070926143024619
+      outside_support_median: 0.08264947245017586
+      longest_flight: 0.035
       speed_quantiles:
         p10: 0.0
         p20: 0.0
@@ -169,11 +170,11 @@ evaluation:
       - 1 tick of reply latency
       feasibility:
         peak_torque_ratio: 1.0
-        peak_joint_speed: 5.11517453778822
-        airborne: 0.07431884057971014
-        slip_median: 0.0034922888188593797
-        slip_max: 0.6335918452045631
-        impact: 9.785307596710815
+        peak_joint_speed: 5.022698648701364
+        airborne: 0.07777126099706745
+        slip_median: 0.0035354566769901317
+        slip_max: 0.6170240513550322
+        impact: 9.143093745239906
     random:
       runs: 32
       success_50: 0.0
@@ -182,9 +183,9 @@ evaluation:
       falls: 0
       faults: 0
       static_failures: 32
-      flight_median: 0.08211909014282093
-      outside_support_median: 0.19395240755170984
-      longest_flight: 0.04
+      flight_median: 0.0838292628729572
+      outside_support_median: 0.17813990281837327
+      longest_flight: 0.035
       speed_quantiles:
         p10: 0.0
         p20: 0.0
@@ -226,11 +227,11 @@ evaluation:
       - random 1000003/31
       feasibility:
         peak_torque_ratio: 1.0
-        peak_joint_speed: 5.352672788032829
-        airborne: 0.07857702712790192
-        slip_median: 0.004752566987666414
-        slip_max: 0.6829126844302504
-        impact: 10.005498815507126
+        peak_joint_speed: 5.2121625971194145
+        airborne: 0.0879360202665373
+        slip_median: 0.004616575994029209
+        slip_max: 0.7421360126282642
+        impact: 10.028030513576644
     tiny:
       runs: 8
       success_50: 0.0
@@ -239,8 +240,8 @@ evaluation:
       falls: 0
       faults: 0
       static_failures: 8
-      flight_median: 0.08371958285052145
-      outside_support_median: 0.11529548088064889
+      flight_median: 0.05920281359906213
+      outside_support_median: 0.06652989449003517
       longest_flight: 0.01
       speed_quantiles:
         p10: 0.0
@@ -251,20 +252,20 @@ evaluation:
       failed: [tiny 0, tiny 1, tiny 2, tiny 3, tiny 4, tiny 5, tiny 6, tiny 7]
       feasibility:
         peak_torque_ratio: 1.0
-        peak_joint_speed: 4.610071332212297
-        airborne: 0.06626086956521739
-        slip_median: 0.003362097571509978
-        slip_max: 0.419920459521173
-        impact: 8.289430649418536
+        peak_joint_speed: 4.644117679482539
+        airborne: 0.07390029325513196
+        slip_median: 0.0034521501344082148
+        slip_max: 0.45478568132588476
+        impact: 6.866685596931612
     long:
       cycles: 60
-      ratio: 1.0465508093749722
+      ratio: 1.0525923799591677
       fell: false
-      yaw_deg: 1903.8184410385904
+      yaw_deg: 1925.1686291105796
       reason: null
       static_ok: false
-      static_reason: no foot loaded 8.1% of the gait's ticks, above physics.max_flight 2.0%; CG outside
-        the loaded feet's support (by more than contact.d_zs) 11.5% of the ticks, above physics.max_outside_support
+      static_reason: no foot loaded 5.8% of the gait's ticks, above physics.max_flight 2.0%; CG outside
+        the loaded feet's support (by more than contact.d_zs) 8.1% of the ticks, above physics.max_outside_support
         5.0%
-      flight: 0.08106031502112947
-      outside_support: 0.11505954667691126
+      flight: 0.058492032646715895
+      outside_support: 0.08142246404974737

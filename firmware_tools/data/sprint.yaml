@@ -5,46 +5,46 @@ rp: [true, true, true, true, true, false, false]
 sync: pair
 legs:
   FL:
-  - [-0.1839260485211895, 0.13944955202813927, 1.4543831840297443]
-  - [-0.0818717294520284, 0.26551685992068713, 1.59826480514907]
-  - [0.04709951412120269, 0.3846260515115146, 1.561316938707325]
-  - [0.0452251763018738, 0.3201758097999091, 1.6265688162886172]
-  - [0.2591295145822714, 0.456900614846763, 1.8124043822031584]
-  - [0.1515086011463969, 0.14855174875424504, 1.8464182983546995]
-  - [-0.012460317386083317, 0.0662674871518354, 1.7060463820650194]
+  - [-0.18536475275690253, 0.1368128774626274, 1.460213272448072]
+  - [-0.09404513212808877, 0.2673433657205309, 1.6027856283766613]
+  - [0.052226158554201374, 0.3865141753299656, 1.5619761279478626]
+  - [0.041291812897310785, 0.32127814977324576, 1.6338098976432467]
+  - [0.25811661545319997, 0.45789675611523106, 1.8072757905460894]
+  - [0.15028936774567064, 0.14497184561099932, 1.8412530316420601]
+  - [-0.00668029907203803, 0.06757940570252817, 1.7039130995845166]
   FR:
-  - [0.1839260485211895, 0.13944955202813927, 1.4543831840297443]
-  - [0.0818717294520284, 0.26551685992068713, 1.59826480514907]
-  - [-0.04709951412120269, 0.3846260515115146, 1.561316938707325]
-  - [-0.0452251763018738, 0.3201758097999091, 1.6265688162886172]
-  - [-0.2591295145822714, 0.456900614846763, 1.8124043822031584]
-  - [-0.1515086011463969, 0.14855174875424504, 1.8464182983546995]
-  - [0.012460317386083317, 0.0662674871518354, 1.7060463820650194]
+  - [0.18536475275690253, 0.1368128774626274, 1.460213272448072]
+  - [0.09404513212808877, 0.2673433657205309, 1.6027856283766613]
+  - [-0.052226158554201374, 0.3865141753299656, 1.5619761279478626]
+  - [-0.041291812897310785, 0.32127814977324576, 1.6338098976432467]
+  - [-0.25811661545319997, 0.45789675611523106, 1.8072757905460894]
+  - [-0.15028936774567064, 0.14497184561099932, 1.8412530316420601]
+  - [0.00668029907203803, 0.06757940570252817, 1.7039130995845166]
   RL:
-  - [-0.14855570838494697, 0.4707916357878422, 1.8095450900578423]
-  - [-0.08511344772308875, 0.34450729180684686, 1.6322097637787267]
-  - [0.060560210658896496, 0.32899859334920045, 1.5622693794225653]
-  - [0.052720825790485884, 0.2917657430306648, 1.584473158141261]
-  - [0.12820679947084357, 0.14580016512637833, 1.4705101933148448]
-  - [0.18378072216662683, 0.03981024817725173, 1.7391840446427336]
-  - [-0.025291849638068454, 0.23756870755027948, 1.9513201872227641]
+  - [-0.14409046408696077, 0.47217191892372207, 1.8057937907599664]
+  - [-0.08292760040881691, 0.3478885548567997, 1.634272293840261]
+  - [0.06458370695663086, 0.34211243825732085, 1.5573560204618189]
+  - [0.05284605354985082, 0.3050793957645238, 1.5761950150891642]
+  - [0.13001878286755209, 0.14884167752536479, 1.470744574707921]
+  - [0.1849378679355687, 0.03222089348332212, 1.7302427398940066]
+  - [-0.024174315476352112, 0.23901412015802928, 1.954615912422707]
   RR:
-  - [0.14855570838494697, 0.4707916357878422, 1.8095450900578423]
-  - [0.08511344772308875, 0.34450729180684686, 1.6322097637787267]
-  - [-0.060560210658896496, 0.32899859334920045, 1.5622693794225653]
-  - [-0.052720825790485884, 0.2917657430306648, 1.584473158141261]
-  - [-0.12820679947084357, 0.14580016512637833, 1.4705101933148448]
-  - [-0.18378072216662683, 0.03981024817725173, 1.7391840446427336]
-  - [0.025291849638068454, 0.23756870755027948, 1.9513201872227641]
+  - [0.14409046408696077, 0.47217191892372207, 1.8057937907599664]
+  - [0.08292760040881691, 0.3478885548567997, 1.634272293840261]
+  - [-0.06458370695663086, 0.34211243825732085, 1.5573560204618189]
+  - [-0.05284605354985082, 0.3050793957645238, 1.5761950150891642]
+  - [-0.13001878286755209, 0.14884167752536479, 1.470744574707921]
+  - [-0.1849378679355687, 0.03222089348332212, 1.7302427398940066]
+  - [0.024174315476352112, 0.23901412015802928, 1.954615912422707]
 robot:
   name: default
   sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
 provenance:
   tool: firmware-tools optimise
   version: 0.1.0
-  command: firmware-tools optimise --event sprint --fitness robust --static ignore --robots 8 --physics-cycles
-    10 --budget 300 --sigma0 0.002 --symmetric --seed 0 --from firmware_tools/data/sprint.yaml --out /tmp/exp/opt2/sprint.yaml
-    --name sprint --recheck 32 --workers 1 --history /tmp/exp/opt2/sprint.history.csv --plot /tmp/exp/opt2/sprint.history.png
+  command: firmware-tools optimise --symmetric --seed 0 --quiet --event sprint --fitness robust --static
+    ignore --robots 8 --physics-cycles 10 --budget 300 --sigma0 0.002 --recheck 32 --from gaits/stage3/sprint-physics20.yaml
+    --out firmware_tools/data/sprint.yaml --name sprint --history gaits/sprint.history.csv --plot gaits/sprint.history.png
   optimiser: cmaes
   options:
     event: sprint
@@ -55,6 +55,7 @@ provenance:
     robots: 8
     quantile: 0.2
     static: ignore
+    success_bar: 0.0
     population: 15
     generations: null
     budget: 300
@@ -65,80 +66,80 @@ provenance:
   seed: 0
   start:
     name: sprint
-    file: sprint.yaml
+    file: sprint-physics20.yaml
   robot_sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
   evaluations: 300
-  created: '2026-12-13T20:35:15+00:00'
+  created: '2026-12-13T22:36:42+00:00'
 evaluation:
   event: sprint
   fitness: grounded
   valid: true
-  score: 0.3273174445957164
-  speed: 0.3273174445957164
+  score: 0.32555368507645166
+  speed: 0.32555368507645166
   penalty: 0.0
   stability_penalty: 0.0
   ground_penalty: 0.0
   cycle_time: 0.41500000000000004
   reason: null
-  max_level: 0.0023060578779599133
-  max_slip: 0.0027594051553000987
+  max_level: 0.0016233067916236743
+  max_slip: 0.002844825671882767
   steps: 83
-  report_score: 0.3273174445957164
-  grounded_score: 0.3273174445957164
+  report_score: 0.32555368507645166
+  grounded_score: 0.32555368507645166
   physics:
     gait: sprint
     event: sprint
     cycles: 20
-    time: 10.844999999999311
-    cycle_time: 0.5422499999999656
+    time: 9.779999999999902
+    cycle_time: 0.4889999999999951
     model_cycle_time: 0.49
-    distance: 2.679086926764736
-    drift: -0.30869520976703413
-    yaw: -0.17519972626574987
-    speed: 0.24703429476854827
-    model_speed: 0.27721783572902514
-    ratio: 0.8911197727191671
-    max_roll: 0.0925575007122315
-    max_pitch: 0.05630049395535431
-    max_slip: 0.025006577968995098
+    distance: 2.5287967581712065
+    drift: -0.2186724983071058
+    yaw: -0.02420657805219051
+    speed: 0.25856817568213003
+    model_speed: 0.2757240394014846
+    ratio: 0.9377788612244515
+    max_roll: 0.08344354379236625
+    max_pitch: 0.06641823334781637
+    max_slip: 0.03199045262120193
     fell: false
     reason: null
     peak_torque: 1.4
     peak_torque_ratio: 1.0
-    saturated: 0.17383586906408482
-    peak_joint_speed: 4.430293882358506
-    joint_speed_p95: 3.9232294857800736
-    airborne: 0.12780082987551866
-    slip_median: 0.035941482965321236
-    slip_max: 1.0759781187726616
-    impact: 10.248886912863892
-    loaded_0: 0.12442396313364056
-    loaded_1: 0.4396313364055299
-    loaded_2: 0.42258064516129035
-    loaded_3: 0.012442396313364055
-    loaded_4: 0.0009216589861751152
-    flight: 0.12442396313364056
-    outside_support: 0.6211981566820276
-    longest_flight: 0.025
+    saturated: 0.19476823449216088
+    peak_joint_speed: 4.76844758243704
+    joint_speed_p95: 4.366290553650334
+    airborne: 0.16022494887525562
+    slip_median: 0.03128863156151963
+    slip_max: 1.00906245519536
+    impact: 10.481448718482763
+    loaded_0: 0.15278487480838018
+    loaded_1: 0.4067450178845171
+    loaded_2: 0.42054164537557487
+    loaded_3: 0.01992846193152785
+    loaded_4: 0.0
+    flight: 0.15278487480838018
+    outside_support: 0.7301992846193153
+    longest_flight: 0.035
     static_ok: false
-    static_reason: no foot loaded 12.4% of the gait's ticks, above physics.max_flight 2.0%; CG outside
-      the loaded feet's support (by more than contact.d_zs) 62.1% of the ticks, above physics.max_outside_support
+    static_reason: no foot loaded 15.3% of the gait's ticks, above physics.max_flight 2.0%; CG outside
+      the loaded feet's support (by more than contact.d_zs) 73.0% of the ticks, above physics.max_outside_support
       5.0%
   robustness:
     cycles: 20
     seed: 1000003
-    motion_sha256: 26c1c865f19bf35e99243740a176fe2aa2e5c75215be2c86be9fa2aaa24a5b36
+    motion_sha256: 2461311479bca2865b588cf6fd7590008125d7e896dbbffbc884c2eeda42b374
     fixed:
       runs: 20
       success_50: 0.0
       success_70: 0.0
-      dynamic_success_70: 0.9
+      dynamic_success_70: 0.95
       falls: 0
-      faults: 2
+      faults: 1
       static_failures: 20
-      flight_median: 0.11299735181613105
-      outside_support_median: 0.6697340369568467
-      longest_flight: 0.05
+      flight_median: 0.13550061673347946
+      outside_support_median: 0.7371313235019601
+      longest_flight: 0.04
       speed_quantiles:
         p10: 0.0
         p20: 0.0
@@ -168,22 +169,22 @@ evaluation:
       - 1 tick of reply latency
       feasibility:
         peak_torque_ratio: 1.0
-        peak_joint_speed: 4.97929782817512
-        airborne: 0.11205766175673017
-        slip_median: 0.03193419941398147
-        slip_max: 1.198447285721869
-        impact: 11.536670560951336
+        peak_joint_speed: 5.22376610146853
+        airborne: 0.13594306761913116
+        slip_median: 0.03133546937939253
+        slip_max: 1.162832515622375
+        impact: 13.013114714889555
     random:
       runs: 32
       success_50: 0.0
       success_70: 0.0
-      dynamic_success_70: 0.65625
+      dynamic_success_70: 1.0
       falls: 0
-      faults: 3
+      faults: 0
       static_failures: 32
-      flight_median: 0.1106386237860579
-      outside_support_median: 0.6678564659115017
-      longest_flight: 0.05
+      flight_median: 0.1203978523636904
+      outside_support_median: 0.747026920287758
+      longest_flight: 0.065
       speed_quantiles:
         p10: 0.0
         p20: 0.0
@@ -225,11 +226,11 @@ evaluation:
       - random 1000003/31
       feasibility:
         peak_torque_ratio: 1.0
-        peak_joint_speed: 5.074972402071706
-        airborne: 0.10752615122626462
-        slip_median: 0.029840302599917202
-        slip_max: 1.1227942891242102
-        impact: 12.636247139278854
+        peak_joint_speed: 5.091987744057441
+        airborne: 0.12023127008550204
+        slip_median: 0.03110514846010736
+        slip_max: 1.1780399287489265
+        impact: 12.38681217483053
     tiny:
       runs: 8
       success_50: 0.0
@@ -238,8 +239,8 @@ evaluation:
       falls: 0
       faults: 0
       static_failures: 8
-      flight_median: 0.11556554973195277
-      outside_support_median: 0.6387119499144583
+      flight_median: 0.15017917192097519
+      outside_support_median: 0.745962491293091
       longest_flight: 0.04
       speed_quantiles:
         p10: 0.0
@@ -250,20 +251,20 @@ evaluation:
       failed: [tiny 0, tiny 1, tiny 2, tiny 3, tiny 4, tiny 5, tiny 6, tiny 7]
       feasibility:
         peak_torque_ratio: 1.0
-        peak_joint_speed: 4.676255511049727
-        airborne: 0.11988083625760587
-        slip_median: 0.035073389785841916
-        slip_max: 1.1285734775330625
-        impact: 11.185804225806976
+        peak_joint_speed: 4.785957300371204
+        airborne: 0.15046278776141692
+        slip_median: 0.031169207145726505
+        slip_max: 1.012331469853078
+        impact: 10.654028146739817
     long:
       cycles: 60
-      ratio: 0.9007874055948772
+      ratio: 0.9336355620850962
       fell: false
-      yaw_deg: -10.05363172251352
+      yaw_deg: -2.0630321135646343
       reason: null
       static_ok: false
-      static_reason: no foot loaded 12.9% of the gait's ticks, above physics.max_flight 2.0%; CG outside
-        the loaded feet's support (by more than contact.d_zs) 62.9% of the ticks, above physics.max_outside_support
+      static_reason: no foot loaded 15.1% of the gait's ticks, above physics.max_flight 2.0%; CG outside
+        the loaded feet's support (by more than contact.d_zs) 74.2% of the ticks, above physics.max_outside_support
         5.0%
-      flight: 0.12856054836252856
-      outside_support: 0.6293983244478294
+      flight: 0.15128335883052865
+      outside_support: 0.742308346081931
