@@ -130,7 +130,7 @@ def with_report(tmp, robot, success=0.75, runs=8, name="rob", **changes):
     d = gait_data("trot-rotation")
     d["name"] = name
     gait = load_gait(GAITS / "trot-rotation.yaml", robot)
-    rep = {"cycles": 20, "seed": 1, "motion_sha256": motion_sha256(gait),
+    rep = {"cycles": 20, "seed": 1, "motion_sha256": motion_sha256(gait), "reach_tol": 0.05,
            "random": {"runs": runs, "success_50": 1.0, "success_70": success, "falls": 0,
                       "faults": 0, "static_failures": 0,
                       "speed_quantiles": {"p10": 0.41, "p20": 0.43, "p50": 0.47, "p90": 0.5}},
@@ -246,6 +246,28 @@ def test_refuses_a_report_from_before_the_static_walking_rule(setup, robot):
     res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store), "--force")
     assert res.returncode == 0, res.stderr
     assert "static_failures: missing" in res.stderr
+
+
+@pytest.mark.parametrize(("tol", "words"), [
+    (None, "evaluation.robustness.reach_tol: missing: the report was made at the former "
+           "reach tolerance (0.03 rad), but the runtime moves a leg on within 0.05 rad"),
+    (0.03, "evaluation.robustness.reach_tol: made at 0.03 rad, but the runtime moves a leg "
+           "on within 0.05 rad of its waypoint, so the report's figures are not this "
+           "runtime's"),
+    ("wide", "evaluation.robustness.reach_tol: must be a number of radians, got text 'wide'"),
+])
+def test_refuses_a_report_made_at_another_reach_tolerance(setup, robot, tol, words):
+    """The figures of a report hold for the runtime's reach tolerance they were made at
+    (0.03 rad before 2026-12-13, docs/DECISIONS.md): a report made at another, or before
+    the report said, is refused in one line saying how to make it again, or --force."""
+    path = with_report(setup[0], robot, reach_tol=tol)  # None: the key left out
+    refused(setup, path, words)
+    refused(setup, path, f"make it again: `firmware-tools robustness {path} --write` (or "
+            "upload --force)")
+    tmp, cal, store = setup
+    res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store), "--force")
+    assert res.returncode == 0, res.stderr
+    assert "reach_tol" in res.stderr and "warning: installed with --force" in res.stderr
 
 
 @pytest.mark.parametrize("value", ["2", "-0.1", "seventy", "nan", "120%"])

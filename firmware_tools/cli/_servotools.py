@@ -130,7 +130,7 @@ class JogOptions:
     speed: float
     kp: float
     kd: float
-    tol: float = 0.03  # JOG_TOL
+    tol: float = JOG_TOL
     hold: float = 0.0
     rate: float = 200.0
 

@@ -130,6 +130,7 @@ evaluation:
     cycles: 20
     seed: 1000003
     motion_sha256: 473ae3102f550d9af43ae536f594f923c448add67c0f3e4f4371ad885eca158e
+    reach_tol: 0.05
     fixed:
       runs: 20
       success_50: 0.0

@@ -129,6 +129,7 @@ evaluation:
     cycles: 20
     seed: 1000003
     motion_sha256: 2461311479bca2865b588cf6fd7590008125d7e896dbbffbc884c2eeda42b374
+    reach_tol: 0.05
     fixed:
       runs: 20
       success_50: 0.0

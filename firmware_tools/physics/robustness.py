@@ -20,7 +20,7 @@ import numpy as np
 
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
-from firmware_tools.physics.check import PhysicsResult, check_function
+from firmware_tools.physics.check import PhysicsResult, check_function, physics_settings
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set, tiny_set
 from firmware_tools.runtime.store import motion_sha256
 
@@ -120,6 +120,9 @@ class RobustnessReport:
     seed: int
     motion_sha256: str | None = None
     runs: dict[str, list[tuple[str, PhysicsResult]]] = field(default_factory=dict)
+    #: The runtime's reach tolerance the runs were made at (rad): the figures hold for it
+    #: only, and upload's gate refuses a report made at another (runtime/store.py).
+    reach_tol: float | None = None
 
     def block(self, name: str) -> dict[str, Any]:
         rows = self.runs.get(name, [])
@@ -150,6 +153,8 @@ class RobustnessReport:
         out: dict[str, Any] = {"cycles": self.cycles, "seed": self.seed}
         if self.motion_sha256 is not None:
             out["motion_sha256"] = self.motion_sha256
+        if self.reach_tol is not None:
+            out["reach_tol"] = self.reach_tol
         for name in self.runs:
             out[name] = self.block(name)
         if "long" in self.runs and self.runs["long"]:
@@ -222,7 +227,8 @@ def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, rando
                                                  for p in ps]
     if long_cycles:
         jobs.append(("long", NOMINAL, long_cycles))
-    report = RobustnessReport(gait.name, gait.event, cycles, seed, motion_sha256(gait))
+    report = RobustnessReport(gait.name, gait.event, cycles, seed, motion_sha256(gait),
+                              reach_tol=physics_settings(rate, cycles).reach_tol)
     done = 0
     step = 8
     for i in range(0, len(jobs), step):

@@ -46,6 +46,7 @@ from firmware_tools.model.events import EVENT_NAMES
 from firmware_tools.model.gait import GaitTable, gait_from_dict
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import check_calibration
+from firmware_tools.runtime.settings import RuntimeSettings
 from firmware_tools.sim.reference import simulate
 
 INDEX = "index.yaml"
@@ -190,6 +191,18 @@ def stored_robustness(gait: GaitTable) -> Robustness | None:
             else f"must be a whole number in [0, {runs}], got {describe_value(static)}"
         raise UploadRefused(f"{where}: {field}.random.static_failures: {what}; make it "
                             f"again: {again} (or upload --force)")
+    tol, now = rep.get("reach_tol"), RuntimeSettings().reach_tol
+    if isinstance(tol, bool) or not isinstance(tol, int | float) or abs(tol - now) > 1e-12:
+        if tol is None:
+            made = "missing: the report was made at the former reach tolerance (0.03 rad)"
+        elif isinstance(tol, bool) or not isinstance(tol, int | float):
+            made = f"must be a number of radians, got {describe_value(tol)}"
+        else:
+            made = f"made at {tol:g} rad"
+        raise UploadRefused(f"{where}: {field}.reach_tol: {made}, but the runtime moves a "
+                            f"leg on within {now:g} rad of its waypoint, so the report's "
+                            f"figures are not this runtime's; make it again: {again} (or "
+                            "upload --force)")
     parts = [f"random {runs} robots: success {s70:.0%} at 70 % of the model's speed "
              f"({s50:.0%} at 50 %), {static} static-walking failures"]
     q = rnd.get("speed_quantiles")
