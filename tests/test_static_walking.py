@@ -370,9 +370,9 @@ def test_the_robustness_report_counts_a_static_failure_as_a_failure():
 
 @pytest.mark.xfail(strict=True, reason=(
     "issue 18 item 3 (the lead's): the shipped gaits hop; at 20 cycles on the nominal robot "
-    "the sprint has no foot loaded 11.4 % of its ticks and its CG outside the loaded "
-    "support 63 % (the rotation 10.3 % / 22 %, the trots 4.0 % / 35 % and 3.3 % / 6.8 %), "
-    "against the 2 % / 5 % bounds"))
+    "the sprint has no foot loaded 15.3 % of its ticks and its CG outside the loaded "
+    "support 73 % (the rotation 5.9 % / 8.1 %; the sprint trot 0 % / 40 %), against the "
+    "2 % / 5 % bounds"))
 @pytest.mark.parametrize("name", ["sprint", "rotation"])
 def test_the_shipped_gaits_walk_statically(robot, name):
     from firmware_tools.model.gait import load_gait
