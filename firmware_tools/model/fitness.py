@@ -38,6 +38,21 @@ def swing_foot_below(z: np.ndarray, grounded: np.ndarray, z_tol: float) -> int:
 
 
 @jitable
+def grounded_pair(grounded: np.ndarray) -> tuple[int, int]:
+    """The first two legs set in ``grounded`` (in leg order), -1 for each one missing:
+    the two feet of a two-foot support."""
+    a = -1
+    b = -1
+    for leg in range(4):
+        if grounded[leg]:
+            if a < 0:
+                a = leg
+            elif b < 0:
+                b = leg
+    return a, b
+
+
+@jitable
 def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
     dx, dy = bx - ax, by - ay
     len2 = dx * dx + dy * dy
@@ -81,14 +96,7 @@ def support_distance(cx: float, cy: float, x: np.ndarray, y: np.ndarray,
     if n < 2:
         return math.inf
     if n == 2:
-        a = -1
-        b = -1
-        for leg in range(4):
-            if grounded[leg]:
-                if a < 0:
-                    a = leg
-                else:
-                    b = leg
+        a, b = grounded_pair(grounded)
         dx, dy = x[b] - x[a], y[b] - y[a]
         norm = math.sqrt(dx * dx + dy * dy)
         if norm == 0.0:

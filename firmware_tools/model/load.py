@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from firmware_tools.model.fitness import grounded_pair
 from firmware_tools.model.jit import jitable
 from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
 from firmware_tools.model.robot import RobotDescription
@@ -53,14 +54,7 @@ def support_shares(fx: np.ndarray, fy: np.ndarray, cx: float, cy: float,
                 share[leg] = 1.0
         return
     if n == 2:
-        a = -1
-        b = -1
-        for leg in range(4):
-            if stance[leg]:
-                if a < 0:
-                    a = leg
-                else:
-                    b = leg
+        a, b = grounded_pair(stance)
         dx, dy = fx[b] - fx[a], fy[b] - fy[a]
         ll = dx * dx + dy * dy
         t = 0.5 if ll <= 0.0 else ((cx - fx[a]) * dx + (cy - fy[a]) * dy) / ll
