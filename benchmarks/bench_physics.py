@@ -95,36 +95,10 @@ def replayed_steps(gaits, robot, cycles: int = 3) -> tuple[float, int]:
     return spent, steps
 
 
-def time_in_mj_step(run) -> tuple[float, float]:
-    """Wall seconds of ``run()`` and of the mj_step calls inside it (the very steps of
-    the very runs: the physics alone, for the same simulated time), for the runs that
-    step MuJoCo through its Python bindings."""
-    import mujoco
-
-    original = mujoco.mj_step
-    spent = [0.0]
-
-    def timed(m, d, *args):
-        t = time.perf_counter()
-        original(m, d, *args)
-        spent[0] += time.perf_counter() - t
-
-    mujoco.mj_step = timed
-    try:
-        t0 = time.perf_counter()
-        run()
-        total = time.perf_counter() - t0
-    finally:
-        mujoco.mj_step = original
-    return total, spent[0]
-
-
-def time_in_kernel(run) -> tuple[float, float]:
-    """Wall seconds of ``run()`` and of the compiled ticks inside it (numba's call, the
-    reply, command and law, the torque-speed line, the sampling and MuJoCo's steps)."""
-    from firmware_tools.physics import native
-
-    original = native._tick
+def _time_inside(owner: object, name: str, run) -> tuple[float, float]:
+    """Wall seconds of ``run()`` and of the calls to ``owner.name`` inside it (the
+    attribute timed in place for the run, then put back)."""
+    original = getattr(owner, name)
     spent = [0.0]
 
     def timed(*args):
@@ -133,14 +107,31 @@ def time_in_kernel(run) -> tuple[float, float]:
         spent[0] += time.perf_counter() - t
         return out
 
-    native._tick = timed
+    setattr(owner, name, timed)
     try:
         t0 = time.perf_counter()
         run()
         total = time.perf_counter() - t0
     finally:
-        native._tick = original
+        setattr(owner, name, original)
     return total, spent[0]
+
+
+def time_in_mj_step(run) -> tuple[float, float]:
+    """Wall seconds of ``run()`` and of the mj_step calls inside it (the very steps of
+    the very runs: the physics alone, for the same simulated time), for the runs that
+    step MuJoCo through its Python bindings."""
+    import mujoco
+
+    return _time_inside(mujoco, "mj_step", run)
+
+
+def time_in_kernel(run) -> tuple[float, float]:
+    """Wall seconds of ``run()`` and of the compiled ticks inside it (numba's call, the
+    reply, command and law, the torque-speed line, the sampling and MuJoCo's steps)."""
+    from firmware_tools.physics import native
+
+    return _time_inside(native, "_tick", run)
 
 
 def simulated_steps(gaits, robot, cycles: int = 3) -> int:
