@@ -264,21 +264,27 @@ def test_the_run_moves_the_body_in_the_world_as_the_model_says(tmp_path, robot, 
     np.testing.assert_allclose(last[-1], pos[-1], atol=0.0021)  # PATH_STEP + float32
 
 
+def _physics_log(log, robot, gait, cycles: int = 3):
+    """A physics run of ``gait`` recorded to ``log`` (``physics --log``'s recorder)."""
+    from firmware_tools.physics.check import physics_run
+
+    rec = RunRecorder(log, robot, gait, 200.0, physics=True)
+    try:
+        return physics_run(gait, robot, cycles=cycles, recorder=rec)
+    finally:
+        rec.close()
+
+
 @pytest.mark.parametrize("name", ["sprint", "rotation"])
 def test_physics_log_has_mujocos_body_contacts_and_torques(tmp_path, robot, name):
     from firmware_tools.model.gait import load_gait
-    from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.model import PhysicsModel
     from firmware_tools.recording.layout import PHYSICS_ROBOT_VIEW, TORQUE_VIEW
     from firmware_tools.recording.rerun import blueprint_views, body_poses, component_series
 
     gait = load_gait(GAITS / f"{name}.yaml", robot)
     log = tmp_path / "p.rrd"
-    rec = RunRecorder(log, robot, gait, 200.0, physics=True)
-    try:
-        res, summary = physics_run(gait, robot, cycles=3, recorder=rec)
-    finally:
-        rec.close()
+    res, summary = _physics_log(log, robot, gait)
     assert not res.fell
     data = read_rrd(log)
     assert PHYSICS_ROBOT_VIEW in blueprint_views(log) and TORQUE_VIEW in blueprint_views(log)
@@ -326,7 +332,6 @@ def test_physics_log_shows_where_it_flies(tmp_path, robot):
     the CG's distance to the loaded support; read back, they give the result's figures."""
     from firmware_tools import LEGS
     from firmware_tools.model.gait import load_gait
-    from firmware_tools.physics.check import physics_run
     from firmware_tools.physics.model import PhysicsModel
     from firmware_tools.physics.support import load_threshold
     from firmware_tools.recording.layout import CONTACT_VIEW
@@ -334,11 +339,7 @@ def test_physics_log_shows_where_it_flies(tmp_path, robot):
 
     gait = load_gait(GAITS / "sprint.yaml", robot)
     log = tmp_path / "p.rrd"
-    rec = RunRecorder(log, robot, gait, 200.0, physics=True)
-    try:
-        res, summary = physics_run(gait, robot, cycles=3, recorder=rec)
-    finally:
-        rec.close()
+    res, summary = _physics_log(log, robot, gait)
     data = read_rrd(log)
     assert CONTACT_VIEW in blueprint_views(log)
     ticks, count = scalar_series(data["/contact/loaded"])
