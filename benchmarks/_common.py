@@ -17,6 +17,10 @@ from firmware_tools.model.gait import load_gait  # noqa: E402
 from firmware_tools.model.robot import load_robot  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+#: The held-out robots of docs/RESULTS.md (``random_set(robot, n, HELD_OUT_SEED)``): never
+#: an optimisation seed (``optimise --seed``, small integers; the re-check's seed + 1000003).
+HELD_OUT_SEED = 7919
+BAR = 0.7  # issue 13's success: at least this share of the model's speed
 GAITS = packaged("robot.yaml").parent  # the shipped robot, jig, trots and gaits
 
 

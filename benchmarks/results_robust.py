@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import GAITS, REPO_ROOT, commit, machine
+from _common import BAR, GAITS, HELD_OUT_SEED, REPO_ROOT, commit, machine
 
 from firmware_tools.model.gait import GaitTable, load_gait
 from firmware_tools.model.robot import RobotDescription, load_robot
@@ -42,8 +42,6 @@ from firmware_tools.physics.robustness import (
 )
 
 MARKER = "<!-- the table above is written by benchmarks/results_robust.py -->"
-HELD_OUT_SEED = 7919  # never an optimisation seed
-BAR = 0.7
 
 
 def _kp_robot(robot: RobotDescription, kp: float) -> RobotDescription:

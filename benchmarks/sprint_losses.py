@@ -31,20 +31,17 @@ import math
 import time
 
 import numpy as np
-from _common import GAITS, commit, machine
+from _common import BAR, GAITS, HELD_OUT_SEED, commit, machine
 
 from firmware_tools.model.gait import load_gait
 from firmware_tools.model.robot import load_robot
 from firmware_tools.optimise.executors import make_executor
 from firmware_tools.physics.fast import fast_check
-from firmware_tools.physics.perturb import NOMINAL, random_set
+from firmware_tools.physics.perturb import NOMINAL, Perturbation, random_set
 from firmware_tools.physics.robustness import dynamic_speed, dynamically_succeeded
 from firmware_tools.runtime.settings import RuntimeSettings
 
-HELD_OUT_SEED = 7919  # results_robust.py's
-BAR = 0.7
-FIELDS = ("friction", "body_mass", "motor_mass", "cog", "kp", "kd", "torque", "latency",
-          "calibration", "timestep", "armature", "joint_friction", "reply_latency")
+FIELDS = tuple(f.name for f in dataclasses.fields(Perturbation) if f.name != "label")
 
 
 TOLERANCES = (0.03, 0.035, 0.04, 0.045, 0.05, 0.06)

@@ -23,14 +23,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import GAITS, commit, machine
+from _common import GAITS, HELD_OUT_SEED, commit, machine
 
 from firmware_tools.model.gait import load_gait
 from firmware_tools.model.robot import load_robot
 from firmware_tools.physics.fast import fast_check
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, random_set
 
-HELD_OUT_SEED = 7919  # benchmarks/results_robust.py's
 FIELDS = ("friction", "body_mass", "motor_mass", "cog", "kp", "kd", "torque", "latency",
           "calibration", "timestep", "armature", "joint_friction")
 
