@@ -85,11 +85,7 @@ def echo_tick_cost(robot, gait, ticks: int = 4000) -> np.ndarray:
     of hil/ideal.py (exactly where they were told to be, answering at once, on simulated
     time), so no emulator thread competes for the interpreter."""
     from firmware_tools.calibration.file import Calibration
-    from firmware_tools.model.gait import stance_run
-    from firmware_tools.model.robot import GROUP
-
-    s0, s1 = stance_run(gait.rp)
-    start = gait.waypoints[np.arange(4), np.where(GROUP == 0, s0, s1)]
+    start = gait.waypoints[np.arange(4), gait.phases.start_k]
     bus = IdealServos(robot, 200.0, initial=Calibration.identity().to_raw(start).reshape(12))
     rt = Runtime(gait, robot, Calibration.identity(robot), bus,
                  RuntimeSettings(rate=200, duration=ticks / 200), clock=bus.clock,

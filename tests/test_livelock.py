@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from firmware_tools.model.gait import load_gait
-from firmware_tools.model.robot import GROUP
+from firmware_tools.model.phases import REPORT_GROUPS, Phases
 from firmware_tools.runtime.supervisor import LivelockWatch, SafetyFault
+
+GROUP = Phases(REPORT_GROUPS, (0, 0)).group_of  # the report's diagonal groups
 
 DATA = Path(__file__).parent / "data"
 
@@ -83,23 +85,23 @@ def test_livelock_watch_counts_ticks_of_a_grounded_ready_group():
     down = np.array([True, False, False, True])  # A down, B swinging
     ready = np.ones(4, bool)
     for _ in range(30):
-        watch.tick(down, ready, GROUP, 200.0)
+        watch.tick(down, ready, 200.0)
     with pytest.raises(SafetyFault,
                        match=r"livelock: group A \(FL, RR\) held grounded for 0.15 s"):
-        watch.tick(down, ready, GROUP, 200.0)
+        watch.tick(down, ready, 200.0)
     watch = LivelockWatch(stance_ticks=10)
     for i in range(100):  # groups alternate every 20 ticks: never a fault
         a = (i // 20) % 2 == 0
-        watch.tick(np.array([a, not a, not a, a]), ready, GROUP, 200.0)
+        watch.tick(np.array([a, not a, not a, a]), ready, 200.0)
     # a grounded group whose leg waits for its own servos (a stuck joint) is not held by the
     # other group: the reach timeout judges it, the watch does not count it
     watch = LivelockWatch(stance_ticks=10)
     for _ in range(100):
-        watch.tick(down, np.array([True, True, True, False]), GROUP, 200.0)
+        watch.tick(down, np.array([True, True, True, False]), 200.0)
     assert watch.held_for.tolist() == [0, 0]
     # a stuck joint in the other group (B's FR waits for its servos) holds A down: paused,
     # for the reach timeout to name the joint
     watch = LivelockWatch(stance_ticks=10)
     for _ in range(100):
-        watch.tick(down, ready, GROUP, 200.0, waiting=np.array([False, True, False, False]))
+        watch.tick(down, ready, 200.0, waiting=np.array([False, True, False, False]))
     assert watch.held_for.tolist() == [0, 0]

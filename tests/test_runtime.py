@@ -43,7 +43,7 @@ from firmware_tools.calibration.file import random_mounting
 from firmware_tools.cli import main as cli_main
 from firmware_tools.cli.run import _with_signals
 from firmware_tools.model.gait import load_gait, stance_run
-from firmware_tools.model.robot import DEFAULT_ROBOT_PATH, GROUP, robot_from_dict
+from firmware_tools.model.robot import DEFAULT_ROBOT_PATH, robot_from_dict
 from firmware_tools.recording.rerun import RunRecorder, read_rrd, scalar_series, text_log
 from firmware_tools.runtime.loop import (
     EXIT_FAULT,
@@ -98,7 +98,7 @@ class Log:
 def start_pose(gait):
     """Where the engine starts each leg (SPEC §5: group A at s0, group B at s1)."""
     s0, s1 = stance_run(gait.rp)
-    return gait.waypoints[np.arange(4), np.where(GROUP == 0, s0, s1)]
+    return gait.waypoints[np.arange(4), np.where(np.array([0, 1, 1, 0]) == 0, s0, s1)]
 
 
 def move_ticks(settings: RuntimeSettings) -> int:

@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "robustness": "how a gait does on many plausible robots (physics, perturbed)",
     "optimise": "optimise a gait (the report's GA, or CMA-ES) on the batched simulator",
     "trot": "make a starting trot gait from a simple foot path (IK)",
+    "crawl": "make a starting crawl (one leg up, three down: statically stable) by IK",
     "calibrate": "fix each joint's offset and sign (zero pose + FK round trip)",
     "upload": "install a gait into the robot's gait store (or --list it)",
     "run": "run a gait (sprint / rotation) on the servos",

@@ -14,7 +14,7 @@ import numpy as np
 
 from firmware_tools.model.events import TRAVEL_YAW
 from firmware_tools.model.jit import jitable
-from firmware_tools.model.robot import GROUP
+from firmware_tools.model.phases import Phases, default_phases, per_cycle_travel
 
 FITNESSES = ("grounded", "report")  # the simulator's; optimise also takes "physics"
 
@@ -196,22 +196,21 @@ def stance_travel(x: np.ndarray, y: np.ndarray, rp: np.ndarray, travel: int) -> 
 
 
 @jitable
-def group_speed(travel: np.ndarray, cycle_time: float) -> float:
-    """``(D_A + D_B) / T`` with ``D_A``, ``D_B`` the mean stance travel of each group."""
-    d_a = 0.0
-    d_b = 0.0
-    for leg in range(4):
-        if GROUP[leg] == 0:
-            d_a += travel[leg] / 2.0
-        else:
-            d_b += travel[leg] / 2.0
-    return (d_a + d_b) / cycle_time
+def group_speed(ph: np.ndarray, travel: np.ndarray, cycle_time: float) -> float:
+    """The body's travel per cycle over ``T`` (SPEC §6): ``sum_g D_g / (G - 1) / T`` with
+    ``D_g`` the mean stance travel of group ``g``'s legs (model/phases.py,
+    ``per_cycle_travel``); the report's ``(D_A + D_B) / T`` with its two groups."""
+    return per_cycle_travel(ph, travel) / cycle_time
 
 
-def cycle_travel(feet_wp: np.ndarray, rp: np.ndarray, travel: int) -> float:
-    """``D_A + D_B`` of one cycle from the robot-frame waypoint feet (4, K, 3): the
-    distance (m) or angle (rad) the body covers per cycle; the speed is this over ``T``."""
+def cycle_travel(feet_wp: np.ndarray, rp: np.ndarray, travel: int,
+                 phases: Phases | None = None) -> float:
+    """The distance (m) or angle (rad) the body covers per cycle, from the robot-frame
+    waypoint feet (4, K, 3) and the phase structure (None: the report's two groups, where
+    it is ``D_A + D_B``); the speed is this over ``T``."""
     rp = np.asarray(rp, dtype=np.bool_)
+    rp_t = tuple(bool(v) for v in rp)
+    ph = (phases if phases is not None else default_phases(rp_t)).packed(rp_t)
     per_leg = np.array([stance_travel(feet_wp[leg, :, 0], feet_wp[leg, :, 1], rp, travel)
                         for leg in range(4)])
-    return float(group_speed(per_leg, 1.0))
+    return float(group_speed(ph, per_leg, 1.0))

@@ -7,10 +7,17 @@ K support flags ``rp`` (True = foot on the ground). Files look like::
     name: trot-sprint
     event: sprint
     rp: [true, true, false, false]
+    sync: pair                              # optional: the lift-off rule (SPEC §5)
     legs: {FL: [[q1, q2, q3], ...], FR: ..., RL: ..., RR: ...}
     robot: {name: default, sha256: ...}     # optional, checked when present
     provenance: {...}                       # optional
     evaluation: {...}                       # optional
+
+A gait with other phases than the report's two diagonal groups, or another motion, is
+format 2 (``firmware-tools/gait@2``) and says so::
+
+    phases: {groups: [[RL], [FL], [RR], [FR]], start: [27, 18, 9, 0]}
+    motion: beat                            # SPEC §3: the twelve motors on one line
 
 Extra top-level keys are kept as they are.
 """
@@ -29,6 +36,15 @@ from firmware_tools.io.errors import FileFormatError
 from firmware_tools.io.fileio import atomic_write_text, dump_yaml, load_yaml
 from firmware_tools.io.schema import Reader, describe_value
 from firmware_tools.model.events import EVENT_NAMES as EVENTS
+from firmware_tools.model.motor import DEFAULT_MOTION, MOTIONS
+from firmware_tools.model.phases import (
+    LEGACY_SYNC,
+    SYNC_RULES,
+    Phases,
+    default_phases,
+    phases_from_dict,
+    stance_run,
+)
 from firmware_tools.model.robot import RobotDescription
 
 GAIT_FORMAT = "firmware-tools/gait@1"
@@ -37,35 +53,12 @@ GAIT_FORMAT = "firmware-tools/gait@1"
 MAX_WAYPOINTS = 64
 #: Joint angles a gait may hold at all (the robot's limits are checked too when it is known).
 MAX_ANGLE = 2 * np.pi
-_KNOWN = ("format", "name", "event", "rp", "sync", "legs", "robot", "provenance", "evaluation")
-#: Lift-off rules of the gait engine (SPEC §5; codes in model/engine.py). A file without
-#: ``sync`` was made under the report's rule, the only one there was.
-SYNC_RULES = ("pair", "report")
-LEGACY_SYNC = "report"
-
-
-def stance_run(rp: Sequence[bool]) -> tuple[int, int]:
-    """``(s0, s1)``: first and last index of the single cyclic run of True in ``rp``.
-
-    Raises ValueError (with the reason) unless there is exactly one cyclic run of
-    True, of at least two entries, and at least one False (a swing phase).
-    """
-    k = len(rp)
-    flags = [bool(v) for v in rp]
-    starts = [i for i in range(k) if flags[i] and not flags[i - 1]]
-    if all(flags):
-        raise ValueError("needs at least one false (a swing phase)")
-    if not starts:
-        raise ValueError("needs a run of true (a support phase)")
-    if len(starts) > 1:
-        raise ValueError(f"must hold exactly one cyclic run of true, found {len(starts)}")
-    s0 = starts[0]
-    n = 0
-    while flags[(s0 + n) % k]:
-        n += 1
-    if n < 2:
-        raise ValueError("its run of true must hold at least two entries (one stance move)")
-    return s0, (s0 + n - 1) % k
+_KNOWN = ("format", "name", "event", "rp", "sync", "phases", "motion", "legs", "robot",
+          "provenance", "evaluation")
+#: A file with a phase structure other than the report's two diagonal groups is written in
+#: format 2 (a reader of format 1 would run it as a trot); format 1 files read as before.
+GAIT_FORMAT_PHASES = "firmware-tools/gait@2"
+GAIT_FORMATS = (GAIT_FORMAT, GAIT_FORMAT_PHASES)
 
 
 @dataclass(frozen=True)
@@ -82,6 +75,27 @@ class GaitTable:
     extra: dict[str, Any] = field(default_factory=dict)
     source: Path | None = field(default=None, compare=False)
     sync: str = LEGACY_SYNC  # the lift-off rule it was made for (SPEC §5)
+    #: Leg groups in lift-off order and their start waypoints (model/phases.py); None is
+    #: the report's two diagonal groups, and reads as them (see ``__post_init__``).
+    phases: Phases = None  # type: ignore[assignment]
+    #: How the motors move between waypoints (SPEC §3, model/motor.py): ``joints`` (the
+    #: report's) or ``beat``.
+    motion: str = DEFAULT_MOTION
+
+    def __post_init__(self) -> None:
+        if self.phases is None:
+            object.__setattr__(self, "phases", default_phases(self.rp))
+
+    @property
+    def format_one(self) -> bool:
+        """What a format-1 reader runs as written: the report's two diagonal groups and
+        the report's motion (anything else is written as format 2)."""
+        return self.phases_are_default and self.motion == DEFAULT_MOTION
+
+    @property
+    def phases_are_default(self) -> bool:
+        """The report's two diagonal groups (what a file without ``phases`` means)."""
+        return self.phases.is_default(self.rp)
 
     @property
     def K(self) -> int:  # noqa: N802 - the SPEC's name
@@ -105,13 +119,17 @@ class GaitTable:
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "format": GAIT_FORMAT,
+            "format": GAIT_FORMAT if self.format_one else GAIT_FORMAT_PHASES,
             "name": self.name,
             "event": self.event,
             "rp": [bool(v) for v in self.rp],
         }
         if self.sync != LEGACY_SYNC:  # files of the report's rule stay as they were
             out["sync"] = self.sync
+        if not self.phases_are_default:  # two-group files stay as they were
+            out["phases"] = self.phases.to_dict()
+        if self.motion != DEFAULT_MOTION:
+            out["motion"] = self.motion
         out["legs"] = {
             leg: [[float(v) for v in wp] for wp in self.waypoints[i]]
             for i, leg in enumerate(LEGS)
@@ -137,8 +155,9 @@ def gait_from_dict(
     r = Reader(path)
     data = r.mapping(data, None)
     fmt = r.key(data, "format", None)
-    if fmt != GAIT_FORMAT:
-        raise r.fail("format", f"expected {GAIT_FORMAT!r}, got {describe_value(fmt)}")
+    if fmt not in GAIT_FORMATS:
+        raise r.fail("format", f"expected {GAIT_FORMAT!r} or {GAIT_FORMAT_PHASES!r}, got "
+                     f"{describe_value(fmt)}")
     name = r.string(r.key(data, "name", None), "name", max_len=128)
     event = r.key(data, "event", None)
     if not isinstance(event, str) or event not in EVENTS:
@@ -153,6 +172,25 @@ def gait_from_dict(
     if sync not in SYNC_RULES:
         raise r.fail("sync", f"must be one of {', '.join(SYNC_RULES)} (the lift-off rule, "
                      f"SPEC §5), got {describe_value(sync)}")
+    phases = None
+    if data.get("phases") is not None:
+        try:
+            phases = phases_from_dict(data["phases"], rp)
+        except ValueError as exc:
+            raise r.fail("phases", f"{exc} (SPEC §4; e.g. groups: [[RL], [FL], [RR], [FR]], "
+                         "start: [9, 6, 3, 0])") from None
+        if fmt == GAIT_FORMAT and not phases.is_default(rp):
+            raise r.fail("format", f"a gait with phases other than the two diagonal groups "
+                         f"is {GAIT_FORMAT_PHASES!r}, not {fmt!r} (a format-1 reader would "
+                         "run it as a trot): change the format line")
+    motion = data.get("motion", DEFAULT_MOTION)
+    if motion not in MOTIONS:
+        raise r.fail("motion", f"must be one of {', '.join(MOTIONS)} (how the motors move "
+                     f"between waypoints, SPEC §3), got {describe_value(motion)}")
+    if fmt == GAIT_FORMAT and motion != DEFAULT_MOTION:
+        raise r.fail("format", f"a gait with motion {motion!r} is {GAIT_FORMAT_PHASES!r}, not "
+                     f"{fmt!r} (a format-1 reader would move its motors one by one): change "
+                     "the format line")
     optional = {}
     for key in ("robot", "provenance", "evaluation"):
         if key in data and data[key] is not None:
@@ -169,6 +207,8 @@ def gait_from_dict(
         extra={k: v for k, v in data.items() if k not in _KNOWN},
         source=Path(path) if path else None,
         sync=sync,
+        phases=phases,
+        motion=motion,
         **optional,
     )
     if robot is not None:
@@ -249,11 +289,15 @@ def make_gait(
     waypoints: np.ndarray,
     robot: RobotDescription | None = None,
     sync: str = LEGACY_SYNC,
+    phases: Phases | None = None,
+    motion: str = DEFAULT_MOTION,
     **optional: Mapping[str, Any],
 ) -> GaitTable:
     """Build a gait in code, validated exactly as a file would be."""
+    rp_t = tuple(bool(v) for v in rp)
+    default = phases is None or phases.is_default(rp_t)
     data = {
-        "format": GAIT_FORMAT,
+        "format": GAIT_FORMAT if default and motion == DEFAULT_MOTION else GAIT_FORMAT_PHASES,
         "name": name,
         "event": event,
         "rp": [bool(v) for v in rp],
@@ -263,6 +307,10 @@ def make_gait(
             for i, leg in enumerate(LEGS)
         },
     }
+    if not default:
+        data["phases"] = phases.to_dict()
+    if motion != DEFAULT_MOTION:
+        data["motion"] = motion
     if robot is not None:
         data["robot"] = robot.reference()
     data.update({k: dict(v) for k, v in optional.items()})
@@ -272,6 +320,10 @@ def make_gait(
 __all__ = [
     "EVENTS",
     "GAIT_FORMAT",
+    "GAIT_FORMAT_PHASES",
+    "LEGACY_SYNC",
+    "SYNC_RULES",
+    "Phases",
     "FileFormatError",
     "GaitTable",
     "check_for_robot",

@@ -33,9 +33,6 @@ from firmware_tools.model.hardware import (
 
 ROBOT_FORMAT = "firmware-tools/robot@1"
 
-#: Diagonal groups of SPEC §1: 0 = group A {FL, RR}, 1 = group B {FR, RL}.
-GROUP = np.array([0, 1, 1, 0], dtype=np.int64)
-
 #: The default robot of SPEC §1, shipped as package data.
 DEFAULT_ROBOT_PATH = packaged(ROBOT_FILE)
 

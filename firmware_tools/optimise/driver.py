@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from firmware_tools.model.gait import LEGACY_SYNC, GaitTable
+from firmware_tools.model.gait import LEGACY_SYNC, GaitTable, Phases
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.optimise.base import Optimiser
 from firmware_tools.optimise.executors import Executor
@@ -72,7 +72,7 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
            workers: int | None = None, template: GaitTable | None = None,
            physics_cycles: int = 3, sync: str = LEGACY_SYNC,
            executor: Executor | None = None, robust: RobustOptions | None = None,
-           evaluator: str = "fast") -> Scorer:
+           evaluator: str = "fast", phases: Phases | None = None) -> Scorer:
     """Candidates (n, 4, K, 3) -> scores: the batched evaluator (``grounded``, ``report``)
     or the physics-checked grounded fitness (``physics``).
 
@@ -90,22 +90,27 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
     less the grounded penalty ten times over; ``-inf`` when invalid in the model.
 
     ``evaluator``: the physics evaluator of both (physics/check.py ``EVALUATORS``: ``fast``,
-    or ``runtime``, the reference; the same figures)."""
+    or ``runtime``, the reference; the same figures). ``phases``: the gait's phase
+    structure (model/phases.py; None: the template's, or the report's two groups)."""
+    if phases is None and template is not None:
+        phases = template.phases
+    motion = template.motion if template is not None else "joints"
     if fitness == "robust":
         return _robust_scorer(rp, robot, event, workers, template, physics_cycles, sync,
-                              executor, robust or RobustOptions(), evaluator)
+                              executor, robust or RobustOptions(), evaluator, phases, motion)
     if fitness != "physics":
         return lambda cands: evaluate_population(cands, rp, robot, event, fitness, workers,
-                                                 sync).score
+                                                 sync, phases, motion).score
     if template is None:
         raise ValueError("the physics fitness needs a template gait")
     from firmware_tools.physics.check import PHYSICS_RATIO, physics_population, physics_score
 
-    tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
+    tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync, phases=phases)
     n_workers = workers or default_workers()
 
     def score(cands: np.ndarray) -> np.ndarray:
-        ev = evaluate_population(cands, rp, robot, event, "grounded", workers, sync)
+        ev = evaluate_population(cands, rp, robot, event, "grounded", workers, sync, phases,
+                                 motion)
         model = ev.score
         todo = np.flatnonzero(np.isfinite(model))  # invalid in the model: no physics needed
         out = np.full(len(cands), -np.inf)
@@ -124,7 +129,8 @@ def scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str, fitness: s
 def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
                    workers: int | None, template: GaitTable | None, physics_cycles: int,
                    sync: str, executor: Executor | None, opts: RobustOptions,
-                   evaluator: str = "fast") -> Scorer:
+                   evaluator: str = "fast", phases: Phases | None = None,
+                   motion: str = "joints") -> Scorer:
     if template is None:
         raise ValueError("the robust fitness needs a template gait")
     from firmware_tools.optimise.executors import make_executor
@@ -137,14 +143,15 @@ def _robust_scorer(rp: tuple[bool, ...], robot: RobotDescription, event: str,
         real_speed,
     )
 
-    tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync)
+    tmpl = template.with_waypoints(template.waypoints, event=event, sync=sync, phases=phases)
     robots = random_set(robot, opts.robots, opts.seed)
     bounds = robot.static_bounds
     run = executor or make_executor(None, workers)
     check_one = check_function(evaluator, feasibility=False)  # only the speed is scored
 
     def score(cands: np.ndarray) -> np.ndarray:
-        ev = evaluate_population(cands, rp, robot, event, "grounded", workers, sync)
+        ev = evaluate_population(cands, rp, robot, event, "grounded", workers, sync, phases,
+                                 motion)
         todo = np.flatnonzero(np.isfinite(ev.score))
         jobs = [(tmpl.with_waypoints(cands[i]), robot, physics_cycles, 200.0, p)
                 for i in todo for p in robots]
@@ -186,12 +193,13 @@ def optimise(
     executor: Executor | None = None,
     robust: RobustOptions | None = None,
     evaluator: str = "fast",
+    phases: Phases | None = None,
 ) -> OptimiseResult:
     """Run until ``generations`` generations or ``budget`` evaluations (whichever first)."""
     if generations is None and budget is None:
         raise ValueError("give generations or budget")
     score = scorer(rp, robot, event, fitness, workers, template, physics_cycles, sync, executor,
-                   robust, evaluator)
+                   robust, evaluator, phases)
     with threadpool_limits(1, user_api="blas"):
         return _run(optimiser, score, generations, budget, on_generation)
 

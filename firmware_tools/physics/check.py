@@ -23,7 +23,6 @@ import numpy as np
 from firmware_tools.calibration.file import Calibration
 from firmware_tools.io.errors import UserError
 from firmware_tools.model import kinematics
-from firmware_tools.model.engine import GaitEngine
 from firmware_tools.model.events import event_spec
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.jit import jitable
@@ -383,7 +382,7 @@ def start_state(pm: PhysicsModel, gait: GaitTable, data: object = None) -> tuple
     else:
         d = data
         pm.mujoco.mj_resetData(pm.model, d)
-    start = gait.waypoints[np.arange(4), GaitEngine(gait.rp, gait.sync).start_indices()]
+    start = gait.waypoints[np.arange(4), gait.phases.start_k]
     feet = kinematics.feet(start, robot)
     z0 = -float(feet[:, 2].min()) + robot.r_e + 0.0005
     d.qpos[:3] = (0.0, 0.0, z0)

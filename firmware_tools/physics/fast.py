@@ -66,11 +66,12 @@ from firmware_tools.model.engine import (
 )
 from firmware_tools.model.events import EVENTS
 from firmware_tools.model.fitness import cycle_travel, swing_foot_below
-from firmware_tools.model.gait import GaitTable, stance_run
+from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
 from firmware_tools.model.load import load_params, stance_torques
-from firmware_tools.model.motor import retarget, step_motors
-from firmware_tools.model.robot import GROUP, RobotDescription
+from firmware_tools.model.motor import MOTIONS, move_motors, retarget, step_motors
+from firmware_tools.model.phases import PH_GROUP, PH_GROUPS, group_grounded
+from firmware_tools.model.robot import RobotDescription
 from firmware_tools.physics import check, native, support
 from firmware_tools.physics.check import (
     FALL_HEIGHT,
@@ -98,7 +99,12 @@ from firmware_tools.runtime.plausibility import (
     plan_start,
 )
 from firmware_tools.runtime.summary import EXIT_FAULT, EXIT_OK, EXIT_PREFLIGHT, RunSummary
-from firmware_tools.runtime.supervisor import LivelockWatch, PreflightError, nominal_stance_ticks
+from firmware_tools.runtime.supervisor import (
+    LivelockWatch,
+    PreflightError,
+    livelock_message,
+    nominal_stance_ticks,
+)
 from firmware_tools.sim import batch
 
 __all__ = ["fast_check", "fast_evaluate", "fast_model", "fast_one", "fast_one_lean",
@@ -126,11 +132,11 @@ _VALID, _SWING_BELOW, _DEAD = batch.VALID, batch.SWING_BELOW, batch.DEAD
 
 
 @_jit
-def _model_pass(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, out):
+def _model_pass(W, rp, sync, ph, motion, par, mounts, cpsi, spsi, out):
     """The reference simulator's loop (sim/reference.py ``simulate``) for one gait, with
     its ``nominal_stance_steps`` watch: ``out`` = (steps, code, longest grounded run of a
-    diagonal group in steps). ``par`` = (l1, l2, l3, q_min x3, q_max x3, max_step, dt,
-    t_max, z_tol, m_motor / total_mass)."""
+    group of the phase structure ``ph``, in steps). ``par`` = (l1, l2, l3, q_min x3,
+    q_max x3, max_step, dt, t_max, z_tol, m_motor / total_mass)."""
     l1, l2, l3 = par[0], par[1], par[2]
     q_min, q_max = par[3:6], par[6:9]
     max_step, dt, t_max, z_tol, mass_ratio = par[9], par[10], par[11], par[12], par[13]
@@ -144,22 +150,24 @@ def _model_pass(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, out):
     fx, fy, fz = np.empty(4), np.empty(4), np.empty(4)
     q = np.empty((4, 3))
     tgt = np.empty((4, 3))
-    engine_start(rp, s0, s1, k, grounded, adv)
+    turn = np.empty(1, np.int64)
+    engine_start(ph, k, grounded, adv, turn)
     for leg in range(4):
         for j in range(3):
             q[leg, j] = W[leg, k[leg], j]
             tgt[leg, j] = q[leg, j]
-    run = np.zeros(2, np.int64)
-    longest = np.zeros(2, np.int64)
+    n_groups = ph[PH_GROUPS]
+    run = np.zeros(4, np.int64)
+    longest = np.zeros(4, np.int64)
     n = 0
     code = _VALID
     while True:
         for leg in range(4):
             reached[leg] = q[leg, 0] == tgt[leg, 0] and q[leg, 1] == tgt[leg, 1] and \
                 q[leg, 2] == tgt[leg, 2]
-        engine_advance(rp, k, grounded, adv, reached, went, sync)
+        engine_advance(rp, ph, k, grounded, adv, reached, went, sync, turn, False)
         retarget(W, k, went, q_min, q_max, tgt)
-        step_motors(q, tgt, max_step)
+        move_motors(q, tgt, max_step, motion)
         n += 1
         t = n * dt
         for leg in range(4):
@@ -170,12 +178,8 @@ def _model_pass(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, out):
         if swing_foot_below(fz, grounded, z_tol) >= 0:
             code = _SWING_BELOW
             break
-        for g in range(2):
-            down = True
-            for leg in range(4):
-                if GROUP[leg] == g and not grounded[leg]:
-                    down = False
-            run[g] = run[g] + 1 if down else 0
+        for g in range(n_groups):
+            run[g] = run[g] + 1 if group_grounded(ph, grounded, g) else 0
             if run[g] > longest[g]:
                 longest[g] = run[g]
         if engine_complete(adv, n_wp):
@@ -185,7 +189,7 @@ def _model_pass(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, out):
             break
     out[0] = n
     out[1] = code
-    out[2] = max(longest[0], longest[1])
+    out[2] = longest.max()
 
 
 _MODEL_CACHE: OrderedDict[tuple, tuple[ModelFigures, int]] = OrderedDict()
@@ -196,7 +200,8 @@ def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, 
     """The kinematic model's figures of ``gait`` (as ``check.model_figures``) and its
     nominal stance in model steps (as ``sim.reference.nominal_stance_steps``), from one
     compiled pass of the reference simulator's loop; cached per gait."""
-    key = (robot.sha256, gait.event, gait.sync, gait.waypoints.tobytes(),
+    key = (robot.sha256, gait.event, gait.sync, gait.phases, gait.motion,
+           gait.waypoints.tobytes(),
            gait.rp_array.tobytes())
     with _MODEL_LOCK:
         hit = _MODEL_CACHE.get(key)
@@ -205,20 +210,22 @@ def fast_model(gait: GaitTable, robot: RobotDescription) -> tuple[ModelFigures, 
             return hit
     W = np.ascontiguousarray(gait.waypoints, dtype=np.float64)
     rp = np.ascontiguousarray(gait.rp_array, dtype=np.bool_)
-    s0, s1 = stance_run(tuple(bool(v) for v in rp))
+    ph = gait.phases.packed(gait.rp)
     par = np.array([robot.l1, robot.l2, robot.l3, *robot.q_min, *robot.q_max,
                     robot.v_m * robot.dt, robot.dt, robot.t_max, robot.z_tol,
                     robot.m_motor / robot.total_mass])
     mounts, cpsi, spsi = frame_arrays(robot)
     out = np.zeros(3, np.int64)
-    _model_pass(W, rp, SYNC_CODES[gait.sync], s0, s1, par, mounts, cpsi, spsi, out)
+    _model_pass(W, rp, SYNC_CODES[gait.sync], ph, MOTIONS[gait.motion], par, mounts, cpsi,
+                spsi, out)
     n, code, longest = int(out[0]), int(out[1]), int(out[2])
     t = n * robot.dt
     valid = code == _VALID
     speed = 0.0
     if valid:  # the reference's own arithmetic (simulate's stop())
         wp_feet = kinematics.waypoint_feet(gait.waypoints, robot)
-        speed = cycle_travel(wp_feet, gait.rp_array, EVENTS[gait.event].travel) / t
+        speed = cycle_travel(wp_feet, gait.rp_array, EVENTS[gait.event].travel,
+                             gait.phases) / t
     stance = max(longest, 1) if valid else max(n, 1)
     hit = (steady_figures(valid, t, speed, gait, robot), stance)
     with _MODEL_LOCK:
@@ -239,8 +246,8 @@ def _support_update(s, last, forces, site_xpos, feet, com, threshold, d_zs, coun
 # Integer state ``I``.
 (I_PHASE, I_TICK, I_STOPPING, I_STOPREQ, I_SETTLE, I_HOLD, I_PENDING, I_TRACK_BAD,
  I_CYCLES, I_CYC_REP, I_ABORT, I_NEV, I_FAULT, I_FLEG, I_FJOINT, I_STOP_CYC) = range(16)
-I_K, I_ADV, I_WENT, I_WAIT, I_HELD = 16, 20, 24, 28, 32
-I_SIZE = 34
+I_K, I_ADV, I_WENT, I_WAIT, I_HELD, I_TURN = 16, 20, 24, 28, 32, 36  # I_HELD: per group
+I_SIZE = 37
 # Bool state ``B``: grounded, at target, reference on target, touched, fresh replies.
 B_GROUNDED, B_AT, B_REFON, B_TOUCHED, B_FRESH = 0, 4, 8, 12, 16
 B_SIZE = 28
@@ -252,8 +259,8 @@ S_STOP_SINCE, S_FAULT_V, S_MAX_TRACK = range(3)
 # Float parameters ``P`` and integer ones ``Q``.
 (P_RATE, P_STEP, P_START_STEP, P_TOL, P_TRACK_TOL, P_Z0, P_STOP_TIMEOUT, P_T0, P_FALL_H,
  P_FALL_TILT) = range(10)
-(Q_SYNC, Q_CYCLES, Q_SETTLE, Q_TRACK, Q_REACH, Q_LIVELOCK, Q_TORSO, Q_K) = range(8)
-Q_FEET = 8  # 4 foot sites
+(Q_SYNC, Q_CYCLES, Q_SETTLE, Q_TRACK, Q_REACH, Q_LIVELOCK, Q_TORSO, Q_K, Q_MOTION) = range(9)
+Q_FEET = 9  # 4 foot sites
 
 PH_MOVE, PH_GAIT = 0, 1
 SEND, DONE, FAULT = 0, 1, 2
@@ -314,8 +321,8 @@ def _send(J, I, S, P, qlim, cmd, ref, prev, grounded, G, mounts, cpsi, spsi, scr
 
 
 @_jit
-def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat, site_xpos,
-          now, G, mounts, cpsi, spsi, scr, tau):
+def _tick(W, rp, ph, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat,
+          site_xpos, now, G, mounts, cpsi, spsi, scr, tau):
     """One tick of the runtime (runtime/loop.py ``_move_to`` / ``_run_gait``), up to its
     commands in ``cmd`` (SEND); or the run's end: DONE (the controlled stop is complete)
     or FAULT (the fault in ``I[I_FAULT]``, what the runtime's safe stop would name)."""
@@ -325,7 +332,8 @@ def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat,
     adv = I[I_ADV:I_ADV + 4]
     went = I[I_WENT:I_WENT + 4]
     waiting = I[I_WAIT:I_WAIT + 4]
-    held = I[I_HELD:I_HELD + 2]
+    held = I[I_HELD:I_HELD + 4]
+    turn = I[I_TURN:I_TURN + 1]
     grounded = B[B_GROUNDED:B_GROUNDED + 4]
     at = B[B_AT:B_AT + 4]
     refon = B[B_REFON:B_REFON + 4]
@@ -444,10 +452,10 @@ def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat,
                 if refon[leg] and not at[leg]:
                     wait_any = True
             if not wait_any:
-                for g in range(2):
+                for g in range(ph[PH_GROUPS]):
                     h = True
                     for leg in range(4):
-                        if GROUP[leg] == g and not (grounded[leg] and at[leg]):
+                        if ph[PH_GROUP + leg] == g and not (grounded[leg] and at[leg]):
                             h = False
                     held[g] = held[g] + 1 if h else 0
                     if held[g] > Q[Q_LIVELOCK]:
@@ -477,10 +485,11 @@ def _tick(W, rp, J, I, B, S, P, Q, qlim, m, stance, ev, cmd, reply, xpos, xquat,
     if I[I_STOPPING] != STOP_NONE:  # grounded legs hold; swinging ones land
         for leg in range(4):
             at[leg] = at[leg] and not grounded[leg]
-    engine_advance(rp, k, grounded, adv, at, went, Q[Q_SYNC])
+    engine_advance(rp, ph, k, grounded, adv, at, went, Q[Q_SYNC], turn,
+                   I[I_STOPPING] != STOP_NONE)
     retarget(W, k, went, qlim[0], qlim[1], target)
     prev[:, :] = ref
-    step_motors(ref, target, P[P_STEP])
+    move_motors(ref, target, P[P_STEP], Q[Q_MOTION])
     if _send(J, I, S, P, qlim, cmd, ref, prev, grounded, G, mounts, cpsi, spsi, scr,
                  tau):
         return FAULT
@@ -546,7 +555,7 @@ _MAX_TICKS = 10**7  # a run the runtime's supervisor would never end (it always 
 
 
 def _fault_text(kind: int, I: np.ndarray, S: np.ndarray, robot: RobotDescription,
-                settings: Any, livelock: LivelockWatch) -> str:
+                settings: Any, livelock: LivelockWatch, gait: GaitTable) -> str:
     """The runtime's message for a fault the kernel found (the same words)."""
     leg, j = int(I[I_FLEG]), int(I[I_FJOINT])
     s = settings
@@ -557,12 +566,7 @@ def _fault_text(kind: int, I: np.ndarray, S: np.ndarray, robot: RobotDescription
         return (f"tracking error: {LEGS[leg]} did not reach its waypoint within "
                 f"{s.reach_timeout:g} s ({JOINTS[j]} off by {float(S[S_FAULT_V]):.3f} rad)")
     if kind == F_LIVELOCK:
-        g, held = leg, j
-        names = ", ".join(LEGS[i] for i in np.flatnonzero(GROUP == g))
-        return (f"livelock: group {'AB'[g]} ({names}) held grounded for "
-                f"{held / s.rate:.2f} s, more than {livelock.factor:g} times the "
-                f"gait's nominal stance ({livelock.limit / livelock.factor / s.rate:.3f} s): "
-                "the other group is not letting it lift off")
+        return livelock_message(gait.phases, leg, j, s.rate, livelock)
     if kind == F_STOP_TIMEOUT:
         return f"four feet not down {s.stop_timeout:g} s after the stop"
     if kind == F_SETPOINT:
@@ -619,7 +623,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     # Pre-flight, with the runtime's own checks (the rate's whole timesteps: the Plant).
     check_rate_against_watchdog(rate, robot.actuator.watchdog)
     cal = Calibration(pert.calibration_error(), np.ones((4, 3), dtype=int), robot.reference())
-    engine = GaitEngine(gait.rp, gait.sync)
+    engine = GaitEngine.for_gait(gait)
     start = gait.waypoints[np.arange(4), engine.k].copy()
     try:
         try:
@@ -651,6 +655,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     ist[I_PHASE] = PH_MOVE
     ist[I_HOLD] = int(settings.settle_time * settings.rate)
     ist[I_K:I_K + 4] = engine.k
+    ist[I_TURN] = engine.turn[0]
     bst = np.zeros(B_SIZE, dtype=np.bool_)
     bst[B_GROUNDED:B_GROUNDED + 4] = engine.grounded
     bst[B_FRESH:B_FRESH + 12] = True
@@ -664,11 +669,13 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     qpar = np.array([SYNC_CODES[gait.sync], cycles, max(1, int(settings.settle_time *
                                                                 settings.rate)),
                      settings.ticks(settings.track_time), settings.ticks(settings.reach_timeout),
-                     livelock.limit, pm.torso, int(gait.rp_array.shape[0]), *pm.foot_sites],
+                     livelock.limit, pm.torso, int(gait.rp_array.shape[0]),
+                     MOTIONS[gait.motion], *pm.foot_sites],
                     dtype=np.int64)
     qlim = np.stack([robot.q_min_array, robot.q_max_array]).astype(np.float64)
     W = np.ascontiguousarray(gait.waypoints, dtype=np.float64)
     rp = np.ascontiguousarray(gait.rp_array, dtype=np.bool_)
+    ph = engine.ph
     ev = np.zeros((64 * (cycles + 2) * len(rp) if events else 16, 4), dtype=np.int64)
     cmd = np.zeros((3, 12))
     load = load_params(robot)
@@ -690,7 +697,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
         elif not events:
             ist[I_NEV] = 0  # events not kept: the buffer is scratch
         observed, frozen = m[M_OBSERVED], m[M_FROZEN]
-        code = _tick(W, rp, J, ist, bst, sst, par, qpar, qlim, m, stance, ev, cmd, reply,
+        code = _tick(W, rp, ph, J, ist, bst, sst, par, qpar, qlim, m, stance, ev, cmd, reply,
                      xpos, xquat, site_xpos, d.time, load, mounts, cpsi, spsi, scr, tau)
         if m[M_OBSERVED] != observed and not frozen:  # a measured gait tick
             sample()
@@ -713,7 +720,7 @@ def fast_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
             if ist[I_STOPPING] == STOP_CYCLES else "controlled stop (fell)"
         summary.exit_code = EXIT_OK
     else:
-        reason = _fault_text(int(ist[I_FAULT]), ist, sst, robot, settings, livelock)
+        reason = _fault_text(int(ist[I_FAULT]), ist, sst, robot, settings, livelock, gait)
         summary.faults.append(reason)
         summary.stop = f"safe stop: {reason}"
         summary.exit_code = EXIT_FAULT

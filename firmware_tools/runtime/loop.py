@@ -50,8 +50,8 @@ from firmware_tools.model.events import event_spec
 from firmware_tools.model.fitness import cycle_travel
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.load import StanceFeedForward
-from firmware_tools.model.motor import clamp_target, motor_step
-from firmware_tools.model.robot import GROUP, RobotDescription
+from firmware_tools.model.motor import MOTIONS, clamp_target, motion_step, motor_step
+from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import (
     CalibrationRefused,
     check_calibration,
@@ -135,6 +135,7 @@ class Runtime:
         self.realtime = realtime  # False: the bus is a simulation that keeps the time itself
         self.period = 1.0 / self.s.rate
         self.step = robot.v_m * self.period
+        self._motion_code = MOTIONS[gait.motion]  # how the references move (SPEC §3)
         self.q_min, self.q_max = robot.q_min_array, robot.q_max_array
         act = robot.actuator
         self.kp, self.kd, self.damping_kd = act.run_kp, act.run_kd, act.damping_kd
@@ -146,7 +147,8 @@ class Runtime:
         self.summary = RunSummary(gait.name, gait.event)
         feet_wp = kinematics.waypoint_feet(gait.waypoints, robot)
         self.summary.travel_per_cycle = cycle_travel(feet_wp, gait.rp_array,
-                                                     event_spec(gait.event).travel)
+                                                     event_spec(gait.event).travel,
+                                                     gait.phases)
         self.supervisor = Supervisor(self.s, bus.map.describe)
         # A live view of the run (the CLI's status line): called every ``status_every``
         # ticks with :meth:`status`; must be cheap.
@@ -156,7 +158,7 @@ class Runtime:
         self.health = ServoHealth(bus.map.describe, bus.describe_faults,
                                   self.bounds.warn_temperature)
         stance = nominal_stance_ticks(nominal_stance_steps(gait, robot), robot.dt, self.s.rate)
-        self.livelock = LivelockWatch(stance, self.s.livelock_factor)
+        self.livelock = LivelockWatch(stance, self.s.livelock_factor, gait.phases)
         self._ref_on_target = np.ones(4, dtype=bool)
         self._fresh = np.ones((4, 3), dtype=bool)
         # Optional timing of every gait tick's work (the wait for replies excluded): (wall
@@ -231,7 +233,7 @@ class Runtime:
 
     def _start_pose(self) -> np.ndarray:
         if self._start is None:
-            engine = GaitEngine(self.gait.rp, self.gait.sync)
+            engine = GaitEngine.for_gait(self.gait)
             self._start = self.gait.waypoints[np.arange(4), engine.k].copy()
         return self._start
 
@@ -397,7 +399,7 @@ class Runtime:
             self._last_send = self.clock()
             self.rec.event(self.clock() - self._t0, "motor mode on")
             self._fb = q_now
-            engine = GaitEngine(self.gait.rp, self.gait.sync)
+            engine = GaitEngine.for_gait(self.gait)
             start = self._start_pose()
             self._move_to(q_now, start)
             if self.feet_check:
@@ -493,7 +495,7 @@ class Runtime:
                 summ.max_tracking_error = self.supervisor.max_tracking_error
                 self.supervisor.reach(self._ref_on_target, at_target, self._fb, target)
                 if stopping is None:  # a controlled stop holds four feet down on purpose
-                    self.livelock.tick(engine.grounded, at_target, GROUP, s.rate,
+                    self.livelock.tick(engine.grounded, at_target, s.rate,
                                        self._ref_on_target & ~at_target)
                 if stopping is not None:
                     down = engine.all_grounded() and bool(np.all(at_target))
@@ -517,14 +519,14 @@ class Runtime:
             # 1-2. the engine, on reference + feedback
             if stopping is not None:
                 at_target = at_target & ~engine.grounded  # grounded legs hold; swinging land
-            events = engine.advance(at_target)
+            events = engine.advance(at_target, hold=stopping is not None)
             moved = engine.moved()
             if moved.any():
                 target[moved] = clamp_target(W[legs[moved], engine.k[moved]], self.q_min,
                                              self.q_max)
             # 3. references take one motor-model step, and go to the servos
             prev = ref
-            ref = motor_step(ref, target, self.step)
+            ref = motion_step(ref, target, self.step, self._motion_code)
             self._send(ref, prev, self.kp, self.kd, engine.grounded)
             t_sent = self.clock() - self._t0
             self._unrecorded = ref  # until its replies are recorded with it

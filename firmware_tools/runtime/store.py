@@ -112,12 +112,15 @@ def check_gait_for_upload(gait: GaitTable, robot: RobotDescription,
 
 
 def motion_sha256(gait: GaitTable) -> str:
-    """A hash of what the physics plays (rp, the lift-off rule, the waypoints' float64 bits):
-    stored with a report so that ``upload`` can tell a report made for other waypoints.
+    """A hash of what the physics plays (rp, the lift-off rule, the phase structure, the
+    waypoints' float64 bits): stored with a report so that ``upload`` can tell a report
+    made for other waypoints.
     YAML writes floats by ``repr``, which reads back bit for bit, so a saved gait keeps it."""
     h = hashlib.sha256()
     h.update(bytes(bool(v) for v in gait.rp))
     h.update(gait.sync.encode())
+    if not gait.phases_are_default:  # two-group gaits keep the hash their reports store
+        h.update(repr(gait.phases.to_dict()).encode())
     h.update(np.ascontiguousarray(gait.waypoints, dtype="<f8").tobytes())
     return h.hexdigest()
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from firmware_tools import JOINTS, LEGS
+from firmware_tools.model.phases import REPORT_GROUPS, Phases
 from firmware_tools.runtime.settings import RuntimeSettings
 
 
@@ -99,37 +100,47 @@ def nominal_stance_ticks(stance_steps: int, dt: float, rate: float) -> int:
     return max(1, round(stance_steps * dt * rate))
 
 
-class LivelockWatch:
-    """Ends a run whose diagonal group stays grounded and ready to lift off (its legs on
-    their waypoints) for more than ``factor`` times the gait's nominal stance: under the
-    report's rule (SPEC §5) a group can be held down for ever while the other group's legs
-    trot alone. Legs waiting for their own servos are the reach timeout's business: while
-    any leg waits, the watch pauses (a stuck joint in the other group holds this one down
-    too, and must be reported as what it is). Counted in ticks."""
+def livelock_message(phases: Phases, g: int, held_ticks: int, rate: float,
+                     watch: LivelockWatch) -> str:
+    """The livelock fault's words (the runtime's and the fast physics' alike)."""
+    return (f"livelock: group {phases.label(g)} ({phases.names(g)}) held grounded for "
+            f"{held_ticks / rate:.2f} s, more than {watch.factor:g} times the "
+            f"gait's nominal stance ({watch.limit / watch.factor / rate:.3f} s): the other "
+            f"{'group is' if phases.n_groups == 2 else 'groups are'} not letting it lift off")
 
-    def __init__(self, stance_ticks: int, factor: float = 3.0) -> None:
+
+class LivelockWatch:
+    """Ends a run whose group (of the gait's phase structure) stays grounded and ready to
+    lift off (its legs on their waypoints) for more than ``factor`` times the gait's
+    nominal stance: under the report's rule (SPEC §5) a group can be held down for ever
+    while the other group's legs trot alone. Legs waiting for their own servos are the
+    reach timeout's business: while any leg waits, the watch pauses (a stuck joint in the
+    other group holds this one down too, and must be reported as what it is). Counted in
+    ticks."""
+
+    def __init__(self, stance_ticks: int, factor: float = 3.0,
+                 phases: Phases | None = None) -> None:
+        """``phases``: the gait's groups (None: the report's two diagonal groups)."""
         self.limit = max(1, round(factor * stance_ticks))
         self.factor = factor
-        self.held_for = np.zeros(2, dtype=int)
+        self.phases = phases if phases is not None else Phases(REPORT_GROUPS, (0, 0))
+        self.held_for = np.zeros(self.phases.n_groups, dtype=int)
 
-    def tick(self, grounded: np.ndarray, ready: np.ndarray, group: np.ndarray,
-             rate: float, waiting: np.ndarray | None = None) -> None:
+    def tick(self, grounded: np.ndarray, ready: np.ndarray, rate: float,
+             waiting: np.ndarray | None = None) -> None:
         """``grounded`` (4,) after this tick's touch-downs, ``ready`` (4,) legs on their
-        waypoints (reference and servos), ``group`` (4,) leg -> 0 / 1, ``waiting`` (4,)
-        legs whose reference is on its waypoint but whose servos are not yet."""
+        waypoints (reference and servos), ``waiting`` (4,) legs whose reference is on its
+        waypoint but whose servos are not yet."""
         if waiting is not None and bool(np.any(waiting)):
             return
-        for g in (0, 1):
+        group = self.phases.group_of
+        for g in range(self.phases.n_groups):
             legs = group == g
             held = bool(np.all(grounded[legs]) and np.all(ready[legs]))
             self.held_for[g] = self.held_for[g] + 1 if held else 0
             if self.held_for[g] > self.limit:
-                names = ", ".join(LEGS[i] for i in np.flatnonzero(legs))
-                raise SafetyFault(
-                    f"livelock: group {'AB'[g]} ({names}) held grounded for "
-                    f"{self.held_for[g] / rate:.2f} s, more than {self.factor:g} times the "
-                    f"gait's nominal stance ({self.limit / self.factor / rate:.3f} s): the other "
-                    "group is not letting it lift off")
+                raise SafetyFault(livelock_message(self.phases, g, int(self.held_for[g]),
+                                                   rate, self))
 
 
 class ServoHealth:

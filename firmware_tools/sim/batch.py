@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from firmware_tools import LEGS
-from firmware_tools.model import engine, fitness, jit, kinematics, motor
+from firmware_tools.model import engine, fitness, jit, kinematics, motor, phases
 from firmware_tools.model.engine import (
     SYNC_CODES,
     engine_advance,
@@ -41,10 +41,10 @@ from firmware_tools.model.fitness import (
     support_distance,
     swing_foot_below,
 )
-from firmware_tools.model.gait import LEGACY_SYNC, stance_run
 from firmware_tools.model.jit import register_all
 from firmware_tools.model.kinematics import feet_and_cg, frame_arrays
-from firmware_tools.model.motor import legs_reached, retarget, step_motors
+from firmware_tools.model.motor import DEFAULT_MOTION, MOTIONS, legs_reached, move_motors, retarget
+from firmware_tools.model.phases import LEGACY_SYNC, Phases, default_phases
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.sim.reference import REASON_DEAD, REASON_SWING_BELOW, Evaluation
 
@@ -61,7 +61,7 @@ def _cache_dir() -> Path:
     import platformdirs
 
     digest = hashlib.sha256()
-    for mod in (engine, fitness, motor, kinematics, jit):
+    for mod in (engine, fitness, motor, kinematics, jit, phases):
         digest.update(Path(mod.__file__).read_bytes())
     digest.update(Path(__file__).read_bytes())
     digest.update(f"{nb.__version__} {np.__version__}".encode())
@@ -80,9 +80,9 @@ _I_CODE, _I_STEPS, _I_LEG = range(3)
 
 
 @_jit
-def _simulate_one(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out_f, out_i,
+def _simulate_one(W, rp, sync, ph, motion, par, mounts, cpsi, spsi, travel_rule, out_f, out_i,
                   k, grounded, adv, went, touched, reached, fx, fy, fz, ref, together, q, tgt,
-                  wx, wy):
+                  wx, wy, turn):
     """One gait, one cycle; ``par`` = (l1, l2, l3, q_min x3, q_max x3, max_step, dt, t_max,
     z_tol, d_zs, r_e, level_tol, slip_tol, m_motor / total_mass). The rest is scratch."""
     l1, l2, l3 = par[0], par[1], par[2]
@@ -92,7 +92,7 @@ def _simulate_one(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out
     level_tol, slip_tol, mass_ratio = par[15], par[16], par[17]
     n_wp = rp.shape[0]
     together[:, :] = False
-    engine_start(rp, s0, s1, k, grounded, adv)
+    engine_start(ph, k, grounded, adv, turn)
     for leg in range(4):
         for j in range(3):
             q[leg, j] = W[leg, k[leg], j]
@@ -107,9 +107,9 @@ def _simulate_one(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out
     while True:
         # The same compilable functions as the reference simulator, step for step.
         legs_reached(q, tgt, reached)
-        engine_advance(rp, k, grounded, adv, reached, went, sync)
+        engine_advance(rp, ph, k, grounded, adv, reached, went, sync, turn, False)
         retarget(W, k, went, q_min, q_max, tgt)
-        step_motors(q, tgt, max_step)
+        move_motors(q, tgt, max_step, motion)
         n += 1
         t = n * dt
         legs_reached(q, tgt, reached)
@@ -151,7 +151,7 @@ def _simulate_one(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out
                 wy[leg, i] = fy[leg]
         for leg in range(4):
             travel[leg] = stance_travel(wx[leg], wy[leg], rp, travel_rule)
-        speed = group_speed(travel, t)
+        speed = group_speed(ph, travel, t)
     out_f[_F_SPEED] = speed
     out_f[_F_T] = t
     out_f[_F_STAB] = stab
@@ -163,7 +163,7 @@ def _simulate_one(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def _simulate_all(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out_f, out_i,
+def _simulate_all(W, rp, sync, ph, motion, par, mounts, cpsi, spsi, travel_rule, out_f, out_i,
                   n_chunks):
     """Every gait of ``W``, in ``n_chunks`` contiguous chunks run in parallel; scratch is
     allocated once per chunk, not per gait or step."""
@@ -185,10 +185,11 @@ def _simulate_all(W, rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out
         tgt = np.empty((4, 3))
         wx = np.empty((4, n_wp))
         wy = np.empty((4, n_wp))
+        turn = np.empty(1, np.int64)
         for p in range(c * pop // n_chunks, (c + 1) * pop // n_chunks):
-            _simulate_one(W[p], rp, sync, s0, s1, par, mounts, cpsi, spsi, travel_rule, out_f[p],
-                          out_i[p], k, grounded, adv, went, touched, reached, fx, fy, fz, ref,
-                          together, q, tgt, wx, wy)
+            _simulate_one(W[p], rp, sync, ph, motion, par, mounts, cpsi, spsi, travel_rule,
+                          out_f[p], out_i[p], k, grounded, adv, went, touched, reached, fx, fy,
+                          fz, ref, together, q, tgt, wx, wy, turn)
 
 
 @dataclass
@@ -306,9 +307,12 @@ def evaluate_population(
     fitness_name: str = "grounded",
     workers: int | None = None,
     sync: str = LEGACY_SYNC,
+    phases: Phases | None = None,
+    motion: str = DEFAULT_MOTION,
 ) -> BatchResult:
-    """Evaluate every gait of ``waypoints`` (P, 4, K, 3) sharing the support flags ``rp``
-    and the lift-off rule ``sync`` (SPEC §5)."""
+    """Evaluate every gait of ``waypoints`` (P, 4, K, 3) sharing the support flags ``rp``,
+    the lift-off rule ``sync``, the phase structure ``phases`` (SPEC §4-§5; None: the
+    report's two diagonal groups) and the motors' ``motion`` (SPEC §3)."""
     if event not in EVENTS:
         raise ValueError(f"unknown event {event!r}")
     if fitness_name not in fitness.FITNESSES:
@@ -319,7 +323,8 @@ def evaluate_population(
     rp_arr = np.ascontiguousarray(rp, dtype=np.bool_)
     if rp_arr.shape[0] != W.shape[2]:
         raise ValueError(f"rp has {rp_arr.shape[0]} entries, waypoints have {W.shape[2]}")
-    s0, s1 = stance_run(tuple(bool(v) for v in rp_arr))
+    rp_t = tuple(bool(v) for v in rp_arr)
+    ph = (phases if phases is not None else default_phases(rp_t)).packed(rp_t)
     pop = W.shape[0]
     par = np.array([
         robot.l1, robot.l2, robot.l3, *robot.q_min, *robot.q_max, robot.v_m * robot.dt,
@@ -335,7 +340,7 @@ def evaluate_population(
     workers = max(1, min(workers, pop, nb.config.NUMBA_NUM_THREADS))
     nb.set_num_threads(workers)
     t0 = time.perf_counter()
-    _simulate_all(W, rp_arr, SYNC_CODES[sync], s0, s1, par, mounts, cpsi, spsi,
+    _simulate_all(W, rp_arr, SYNC_CODES[sync], ph, MOTIONS[motion], par, mounts, cpsi, spsi,
                   EVENTS[event].travel, out_f, out_i, workers)
     _CHOOSER.record(pop, workers, time.perf_counter() - t0)
     code = out_i[:, _I_CODE]

@@ -28,8 +28,8 @@ from firmware_tools.model.fitness import (
 )
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.kinematics import feet_and_cg
-from firmware_tools.model.motor import legs_reached, retarget, step_motors
-from firmware_tools.model.robot import GROUP, RobotDescription
+from firmware_tools.model.motor import MOTIONS, legs_reached, move_motors, retarget
+from firmware_tools.model.robot import RobotDescription
 
 REASON_SWING_BELOW = "swing foot below stance feet"
 REASON_DEAD = "cycle not complete within t_max"
@@ -109,7 +109,8 @@ def simulate(
     mounts, cpsi, spsi = kinematics.frame_arrays(robot)
     mass_ratio = robot.m_motor / robot.total_mass
 
-    engine = GaitEngine(gait.rp, gait.sync)
+    engine = GaitEngine.for_gait(gait)
+    motion = MOTIONS[gait.motion]
     legs = np.arange(4)
     q = W[legs, engine.k].copy()
     target = q.copy()
@@ -125,7 +126,7 @@ def simulate(
         report = grounded = None
         if valid:
             wp_feet = kinematics.waypoint_feet(W, robot)  # (4, K, 3)
-            speed = cycle_travel(wp_feet, rp, EVENTS[event].travel) / t
+            speed = cycle_travel(wp_feet, rp, EVENTS[event].travel, gait.phases) / t
             report = speed - stab_pen
             grounded = report - ground_pen
         score = grounded if fitness == "grounded" else report
@@ -139,7 +140,7 @@ def simulate(
         events = engine.advance(at_target)
         retarget(W, engine.k, engine.moved(), q_min, q_max, target)
         # 3. Every motor takes one step.
-        step_motors(q, target, max_step)
+        move_motors(q, target, max_step, motion)
         n += 1
         t = n * dt
         # 4. Touch-down.
@@ -174,15 +175,16 @@ def simulate(
 
 
 def nominal_stance_steps(gait: GaitTable, robot: RobotDescription) -> int:
-    """The longest time (in steps of ``dt``) a diagonal group stays wholly grounded during
-    the model's cycle: what the runtime's livelock watch measures a group against. A gait
-    that does not complete a valid cycle gets the steps it ran."""
-    longest = [0, 0]
-    run = [0, 0]
+    """The longest time (in steps of ``dt``) a group of the gait's phase structure stays
+    wholly grounded during the model's cycle: what the runtime's livelock watch measures a
+    group against. A gait that does not complete a valid cycle gets the steps it ran."""
+    group = gait.phases.group_of
+    longest = [0] * gait.phases.n_groups
+    run = [0] * gait.phases.n_groups
 
     def on_step(s: StepRecord) -> None:
-        for g in (0, 1):
-            run[g] = run[g] + 1 if bool(np.all(s.grounded[GROUP == g])) else 0
+        for g in range(len(run)):
+            run[g] = run[g] + 1 if bool(np.all(s.grounded[group == g])) else 0
             longest[g] = max(longest[g], run[g])
 
     ev = simulate(gait, robot, on_step=on_step)
@@ -208,7 +210,8 @@ def steady_cycle_time(gait: GaitTable, robot: RobotDescription,
     cycles is compared with this, what the model predicts for the same run."""
     W = gait.waypoints
     q_min, q_max = robot.q_min_array, robot.q_max_array
-    engine = GaitEngine(gait.rp, gait.sync)
+    engine = GaitEngine.for_gait(gait)
+    motion = MOTIONS[gait.motion]
     q = W[np.arange(4), engine.k].copy()
     target = q.copy()
     at_target = np.zeros(4, dtype=bool)
@@ -220,7 +223,7 @@ def steady_cycle_time(gait: GaitTable, robot: RobotDescription,
         legs_reached(q, target, at_target)
         engine.advance(at_target)
         retarget(W, engine.k, engine.moved(), q_min, q_max, target)
-        step_motors(q, target, step)
+        move_motors(q, target, step, motion)
         n += 1
         legs_reached(q, target, at_target)
         engine.touch_down(at_target)
