@@ -27,14 +27,14 @@ from hypothesis import strategies as st
 
 from firmware_tools import cli
 from firmware_tools.calibration.file import MAX_OFFSET, Calibration, calibration_from_dict
-from firmware_tools.calibration.jig import MAX_MARKS, jig_from_dict
+from firmware_tools.calibration.jig import MAX_MARKS, jig_from_dict, load_jig
 from firmware_tools.cli import main
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.fileio import MAX_FILE_BYTES, dump_yaml, load_yaml, parse_yaml
 from firmware_tools.io.schema import name_problem
 from firmware_tools.model.gait import MAX_WAYPOINTS, gait_from_dict
 from firmware_tools.model.hardware import ACTUATOR_BOUNDS
-from firmware_tools.model.robot import BOUNDS, robot_from_dict
+from firmware_tools.model.robot import BOUNDS, load_robot, robot_from_dict
 from firmware_tools.runtime.store import index_from_dict
 from tests.conftest import GAITS
 
@@ -393,6 +393,39 @@ def test_anchors_aliases_and_merges_are_read_as_yaml_says():
     assert b"&" in text and parse_yaml(text)["marks"]["FR"] == [shared]
     merged = parse_yaml(b"base: &b {x: 1, y: 2}\nleg:\n  <<: *b\n  y: 3\n")
     assert merged["leg"] == {"x": 1, "y": 3}  # a merged key may be overridden
+
+
+@pytest.mark.parametrize("text, value", [
+    ("2e-3", 0.002), ("1e5", 1e5), ("-3E+2", -300.0), ("1.5e3", 1500.0), (".5e1", 5.0),
+    ("1_0e2", 1000.0),
+])
+def test_exponent_numbers_without_a_dot_are_numbers(text, value):
+    # PyYAML's YAML 1.1 resolver reads these as text; the project's loader as numbers.
+    got = parse_yaml(f"x: {text}\n".encode())["x"]
+    assert isinstance(got, float) and got == value
+    assert isinstance(yaml.safe_load(f"x: {text}\n")["x"], str)  # only our loader changed
+    for text_not_number in ("1e", "e5", "2e-3x", "0x1e5"):
+        assert not isinstance(parse_yaml(f"x: {text_not_number}\n".encode())["x"], float)
+
+
+def test_exponent_numbers_read_in_every_kind_of_file(tmp_path, robot):
+    text = (GAITS / "robot.yaml").read_text()
+    assert "  z_tol: 0.002 " in text
+    f = tmp_path / "robot.yaml"
+    f.write_text(text.replace("  z_tol: 0.002 ", "  z_tol: 2e-3 ", 1)
+                 .replace("  t_max: 10.0", "  t_max: 1e1", 1))
+    r = load_robot(f)
+    assert (r.z_tol, r.t_max) == (0.002, 10.0) and r.sha256 == robot.sha256
+    jig = (GAITS / "jig.yaml").read_text()
+    assert "zero_pose_tolerance: 0.0002" in jig
+    j = tmp_path / "jig.yaml"
+    j.write_text(jig.replace("zero_pose_tolerance: 0.0002", "zero_pose_tolerance: 2e-4"))
+    assert load_jig(j, robot).zero_pose_tolerance == 2e-4
+
+
+def test_text_that_looks_like_an_exponent_number_is_written_quoted():
+    data = {"name": "1e5", "x": 1e-5, "y": 1e16}
+    assert parse_yaml(dump_yaml(data).encode()) == data
 
 
 def test_duplicate_key_names_the_key_and_both_lines(tmp_path):

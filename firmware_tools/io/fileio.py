@@ -101,6 +101,16 @@ def _represent_float(dumper: yaml.SafeDumper, value: float) -> yaml.Node:
     return dumper.represent_scalar("tag:yaml.org,2002:float", text)
 
 
+#: Numbers in exponent form that YAML 1.1 (PyYAML's resolver) reads as text: no dot
+#: (``2e-3``, ``1e5``) or an unsigned exponent (``1.5e3``). YAML 1.2 and every other
+#: reader take them as numbers, and so do the project's loader and dumper (the dumper
+#: then quotes text that looks like one, so that what it writes reads back the same).
+EXPONENT_FLOAT = re.compile(
+    r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$")
+_EXPONENT_FIRST = list("-+0123456789.")
+
+
+_Dumper.add_implicit_resolver("tag:yaml.org,2002:float", EXPONENT_FLOAT, _EXPONENT_FIRST)
 _Dumper.add_representer(list, _represent_list)
 _Dumper.add_representer(tuple, _represent_list)
 _Dumper.add_representer(float, _represent_float)
@@ -311,3 +321,6 @@ class _StrictLoader(yaml.SafeLoader):
 
 
 _StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_yaml_int)
+# On the project's loader only (add_implicit_resolver copies the resolver table first):
+# ``yaml.safe_load`` elsewhere is unchanged.
+_StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", EXPONENT_FLOAT, _EXPONENT_FIRST)
