@@ -96,3 +96,81 @@ def test_hardware_field_errors(raw, edit, field, words):
         robot_from_dict(raw, "r.yaml")
     assert str(err.value).startswith(f"r.yaml: {field}:"), str(err.value)
     assert words in str(err.value)
+
+
+def test_every_shipped_robot_file_loads():
+    from firmware_tools.io.paths import packaged
+
+    files = sorted(packaged("robot.yaml").parent.glob("robot*.yaml"))
+    assert len(files) >= 3  # robot, robot-cybergear, robot-mixed
+    for f in files:
+        assert load_robot(f).source == f
+
+
+def _cut_after(text: str, line_start: str) -> str:
+    """``text`` cut short just after the line that starts with ``line_start``."""
+    at = text.index("\n" + line_start) + 1
+    return text[: text.index("\n", at) + 1]
+
+
+@pytest.mark.parametrize(("cut_after", "field", "words"), [
+    ("  kd: ", "actuator.run_kp", "an actuator section needs run_kp, run_kd, damping_kd, "
+     "reply_timeout"),
+    ("  run_kd: ", "actuator.damping_kd", "an actuator section needs"),
+    ("  torque_limit: ", "actuator.armature", "the physical servo's figures"),
+    ("  command_latency: ", "actuator.reply_latency", "or leave them all out"),
+    ("  z_tol: ", "contact.level_tol", "the contact section needs every one of"),
+    ("  l2: ", "geometry.l3", "firmware-tools init DIR"),
+    ("  femur: ", "links.tibia", "a links section weighs every one of"),
+])
+def test_a_file_cut_short_inside_a_section_is_refused_naming_the_missing_field(
+        tmp_path, cut_after, field, words):
+    f = tmp_path / "robot.yaml"
+    f.write_text(_cut_after(DEFAULT_ROBOT_PATH.read_text(), cut_after))
+    with pytest.raises(FileFormatError) as err:
+        load_robot(f)
+    assert str(err.value).startswith(f"{f}: {field}: missing: ") and words in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_optional_sections_may_be_left_out_or_given_empty(raw, robot):
+    assert "physics" not in raw
+    for section in ("servos", "actuator", "links"):
+        del raw[section]
+        assert robot_from_dict(copy.deepcopy(raw)).sha256 == robot.sha256, section
+    given = robot_from_dict(dict(raw, actuator={}, links={}))
+    assert given.actuator.run_kp == 20.0 and given.links.per_leg == 0.0  # the defaults
+    # physics and the per-link com keep their per-field defaults
+    part = robot_from_dict(dict(raw, physics={"max_flight": 0.1}))
+    assert part.static_bounds.max_outside_support == 0.05
+
+
+@pytest.mark.parametrize(("section", "key", "value", "words"), [
+    ("geometry", "alpha", -0.05, "geometry.alpha: -0.05 rad is outside [0, π/2] rad"),
+    ("geometry", "alpha", 1.6, "the front legs back at the rear ones"),
+    ("geometry", "alpha", 45, "in degrees? give radians (45° = 0.7854 rad)"),
+    ("contact", "z_tol", -0.001, "contact.z_tol: must be >= 0, got -0.001"),
+    ("contact", "level_tol", 0, "contact.level_tol: must be > 0, got 0"),
+    ("contact", "slip_tol", 0.0, "contact.slip_tol: must be > 0"),
+    ("contact", "d_zs", 0, "contact.d_zs: must be > 0"),
+    ("actuator", "run_kp", 0, "actuator.run_kp: must be > 0"),
+    ("actuator", "damping_kd", 0.0, "actuator.damping_kd: must be > 0"),
+    ("actuator", "reply_timeout", 0, "actuator.reply_timeout: must be > 0"),
+])
+def test_figures_outside_their_physical_range_are_refused(raw, section, key, value, words):
+    raw[section][key] = value
+    with pytest.raises(FileFormatError) as err:
+        robot_from_dict(raw, "r.yaml")
+    assert str(err.value).startswith(f"r.yaml: {section}.{key}: ") and words in str(err.value)
+
+
+@pytest.mark.parametrize(("section", "key", "value"), [
+    ("geometry", "alpha", 0.0), ("geometry", "alpha", 1.5707963267948966),
+    ("contact", "z_tol", 0.0),  # the report's strict touch-down rule (SPEC §1)
+    ("actuator", "run_kd", 0.0), ("actuator", "stance_feedforward", 0.0),
+])
+def test_the_ends_of_the_physical_ranges_are_accepted(raw, section, key, value):
+    raw[section][key] = value
+    r = robot_from_dict(raw)
+    got = getattr(r.actuator, key) if section == "actuator" else getattr(r, key)
+    assert got == value

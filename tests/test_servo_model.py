@@ -26,12 +26,14 @@ ALL = list(range(12))
 
 
 def _robot(actuator: dict | None = None, links: dict | None = None, drop_links: bool = False):
+    """The default robot with ``actuator`` and ``links`` entries merged into its own (a
+    links section must weigh every link)."""
     data = copy.deepcopy(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()))
     data["actuator"].update(actuator or {})
     if drop_links:
         data.pop("links", None)
     if links is not None:
-        data["links"] = links
+        data["links"].update(links)
     return robot_from_dict(data, DEFAULT_ROBOT_PATH)
 
 
@@ -59,11 +61,22 @@ def test_physical_servo_fields_are_checked_naming_the_field(field, value, messag
     ({"toe": {"mass": 0.01}}, "links.toe: unknown key"),
     ({"foot": {"mass": 0.01, "com": 0.0}}, "links.foot.com: unknown key"),
     ({"coxa": {"com": 0.01}}, "links.coxa.mass: missing"),
+    ({"tibia": None}, "links.tibia: this field must be a mapping"),
 ])
 def test_links_section_is_checked_naming_the_field(links, message):
     with pytest.raises(FileFormatError, match="robot.yaml") as exc:
         _robot(links=links)
     assert message in str(exc.value)
+
+
+def test_a_links_section_weighs_every_link_and_an_empty_one_none():
+    data = copy.deepcopy(yaml.safe_load(DEFAULT_ROBOT_PATH.read_text()))
+    del data["links"]["tibia"]  # e.g. a file cut short inside links:
+    with pytest.raises(FileFormatError) as exc:
+        robot_from_dict(data, DEFAULT_ROBOT_PATH)
+    assert "links.tibia: missing" in str(exc.value) and "{mass: 0}" in str(exc.value)
+    data["links"] = {}
+    assert robot_from_dict(data, DEFAULT_ROBOT_PATH).links.per_leg == 0.0
 
 
 def test_the_physical_fields_and_links_are_not_part_of_the_model_hash(robot):

@@ -107,6 +107,13 @@ _POSITIVE = ("stall_torque", "no_load_speed", "torque_limit")
 _TICKS = ("command_latency", "reply_latency")
 PHYSICAL_FIELDS = ("stall_torque", "no_load_speed", "torque_limit", "armature", "friction",
                    "damping", "command_latency", "reply_latency", "encoder_noise")
+#: The runtime's gains and reply timeout: required in an ``actuator:`` section that is
+#: given (every shipped robot gives them; they belong to the servos, so a section that
+#: names the servos without them was cut short or left half-written).
+RUNTIME_FIELDS = ("run_kp", "run_kd", "damping_kd", "reply_timeout")
+#: Gains that must be > 0: a gait run with no position gain, or a safe stop with no
+#: damping, would let the robot fall.
+_POSITIVE_GAINS = ("run_kp", "damping_kd")
 
 
 @dataclass(frozen=True)
@@ -362,6 +369,27 @@ def _joint_entry(r: Reader, entry: Any, where: str) -> tuple[Any, Any, Any]:
     raise r.fail(where, _JOINT_FORMS)
 
 
+def _check_complete(r: Reader, sec: Any) -> None:
+    """A given ``actuator:`` section holds the runtime's fields, and the physical servo's
+    figures all or none: a section that lacks them was cut short, and would otherwise run
+    on defaults made for another servo (the MIT gains, the XL430-W250's figures)."""
+    if not sec:  # `actuator: {}`: every default, as if the section were not there
+        return
+    todo = "; give it (firmware_tools/data/robot.yaml shows every field)"
+    for k in RUNTIME_FIELDS:
+        if k not in sec:
+            raise r.fail(f"actuator.{k}", "missing: an actuator section needs "
+                         f"{', '.join(RUNTIME_FIELDS)}{todo}")
+    given = [k for k in PHYSICAL_FIELDS if k in sec]
+    if given:
+        for k in PHYSICAL_FIELDS:
+            if k not in sec:
+                raise r.fail(f"actuator.{k}", f"missing: the physical servo's figures "
+                             f"({', '.join(PHYSICAL_FIELDS)}) go together, and "
+                             f"{given[0]} is given{todo}, or leave them all out for the "
+                             "XL430-W250's")
+
+
 def _ranges_section(r: Reader, sec: Any, where: str, default_model: str
                     ) -> tuple[str, ActuatorRanges]:
     """(model name, ranges) of an actuator section or family entry: the model's row of
@@ -397,6 +425,7 @@ def actuator_from_dict(data: Any, path: str | Path | None,
     r.only_keys(sec, ("model", *RANGE_FIELDS, "run_kp", "run_kd", "damping_kd",
                       "reply_timeout", "watchdog", "stance_feedforward", "families",
                       *PHYSICAL_FIELDS), "actuator")
+    _check_complete(r, sec)
     primary = servo_map.protocol if servo_map is not None else "mit"
     used = servo_map.protocols if servo_map is not None else (primary,)
     model_name, base = _ranges_section(r, sec, "actuator", _default_model(primary))
@@ -435,8 +464,8 @@ def actuator_from_dict(data: Any, path: str | Path | None,
               "stance_feedforward"):
         if k in sec:
             b_lo, b_hi, unit = ACTUATOR_BOUNDS[k]
-            scalars[k] = r.number(sec[k], f"actuator.{k}", non_negative=True, lo=b_lo,
-                                  hi=b_hi, unit=unit)
+            scalars[k] = r.number(sec[k], f"actuator.{k}", positive=k in _POSITIVE_GAINS,
+                                  non_negative=True, lo=b_lo, hi=b_hi, unit=unit)
     for k in PHYSICAL_FIELDS:
         if k not in sec:
             continue

@@ -53,7 +53,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
 BOUNDS: dict[str, tuple[float, float, str]] = {
     "l1": (0.0, 1.0, "m"), "l2": (0.0, 1.0, "m"), "l3": (0.0, 1.0, "m"),
     "r1": (0.0, 1.0, "m"), "r2": (0.0, 1.0, "m"),
-    "alpha": (-math.pi, math.pi, "rad"),
+    "alpha": (0.0, math.pi / 2, "rad"),
     "m_body": (0.0, 100.0, "kg"), "m_motor": (0.0, 10.0, "kg"),
     "v_m": (0.0, 100.0, "rad/s"),
     "q_min": (-2 * math.pi, 2 * math.pi, "rad"), "q_max": (-2 * math.pi, 2 * math.pi, "rad"),
@@ -61,6 +61,17 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "level_tol": (0.0, 0.1, "m"), "slip_tol": (0.0, 0.1, "m"),
     "dt": (1e-4, 0.1, "s"), "t_max": (0.0, 60.0, "s"),
 }
+#: What to do about a field missing from a section that is given (a file cut short, or a
+#: field left out): every field of the model sections is required.
+COMPLETE_FILE = ("compare with firmware_tools/data/robot.yaml (`firmware-tools init DIR` "
+                 "writes a complete robot.yaml to start from)")
+#: Why ``geometry.alpha`` lies in [0, π/2] (SPEC §1: the front-left leg's yaw from x; the
+#: other legs mirror it): 0 points the legs along x, π/2 straight out sideways. Below 0 the
+#: left legs point right, across the body; above π/2 the front legs point back at the rear
+#: legs.
+ALPHA_RANGE = ("alpha is the front-left leg's yaw from the x axis (SPEC §1): 0 points the "
+               "legs along x, π/2 straight out sideways; below 0 the left legs would point "
+               "right, across the body, above π/2 the front legs back at the rear ones")
 # Hardware sections (firmware_tools.model.hardware), kept as given and read on demand.
 _OPEN_SECTIONS = ("servos", "actuator", "runtime", "randomise", "links", "physics")
 #: The static-walking rule's bounds (``physics:`` section, SPEC §6c): the largest fraction
@@ -252,16 +263,26 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> RobotDescripti
     # The name becomes a file name (<robot folder>/calibration/<name>.yaml): no path in it.
     values: dict[str, Any] = {"name": r.name(r.key(data, "name", None), "name")}
     for section, keys in _SECTIONS.items():
-        sec = r.mapping(r.key(data, section, None), section)
+        if section not in data:
+            raise r.fail(section, f"missing: a robot description needs the sections "
+                         f"{', '.join(_SECTIONS)}; {COMPLETE_FILE}")
+        sec = r.mapping(data[section], section)
         r.only_keys(sec, keys, section)
         for k in keys:
-            raw = r.key(sec, k, section)
             where = f"{section}.{k}"
+            if k not in sec:
+                raise r.fail(where, f"missing: the {section} section needs every one of "
+                             f"{', '.join(keys)}; {COMPLETE_FILE}")
+            raw = sec[k]
             lo, hi, unit = BOUNDS[k]
             if k in ("q_min", "q_max"):
                 values[k] = r.vector(raw, where, 3, lo=lo, hi=hi, unit=unit)
             elif k == "alpha":
-                values[k] = r.number(raw, where, lo=lo, hi=hi, unit=unit)
+                values[k] = _alpha(r, raw, where)
+            elif k == "z_tol" and isinstance(raw, (int, float)) and raw < 0:
+                raise r.fail(where, f"must be >= 0, got {raw}: the largest drop (m) of a "
+                             "swing foot below the stance feet; 0 is the report's strict "
+                             "rule (SPEC §1)")
             else:
                 values[k] = r.number(raw, where, positive=k not in ("z_tol", "dt"),
                                      non_negative=True, lo=lo, hi=hi, unit=unit)
@@ -275,6 +296,17 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> RobotDescripti
     robot.links  # noqa: B018
     robot.static_bounds  # noqa: B018
     return robot
+
+
+def _alpha(r: Reader, raw: Any, where: str) -> float:
+    """``geometry.alpha`` in radians, within [0, π/2] (:data:`ALPHA_RANGE` says why)."""
+    x = r.number(raw, where)
+    if not 0.0 <= x <= math.pi / 2:
+        hint = (f"; in degrees? give radians ({x:g}° = {math.radians(x):.4f} rad)"
+                if math.pi < x <= 90 else "")
+        raise r.fail(where, f"{x:g} rad is outside [0, π/2] rad (0 to 1.5708): "
+                     f"{ALPHA_RANGE}{hint}")
+    return x
 
 
 def static_bounds_from_dict(data: Any, path: str | Path | None) -> StaticBounds:
@@ -297,9 +329,14 @@ def links_from_dict(data: Any, path: str | Path | None, robot: RobotDescription)
     r.only_keys(sec, LINKS, "links")
     out = {}
     for name, length_field in LINKS.items():
-        if name not in sec:
-            continue
         where = f"links.{name}"
+        if name not in sec:
+            if not sec:  # `links: {}`: massless links, as if the section were not there
+                continue
+            # A links section weighs every link: one left out would be massless silently.
+            raise r.fail(where, f"missing: a links section weighs every one of "
+                         f"{', '.join(LINKS)}; give it (`{name}: {{mass: 0}}` for a "
+                         "massless one)")
         entry = r.mapping(sec[name], where)
         r.only_keys(entry, ("mass", "com") if length_field else ("mass",), where)
         mass = r.number(r.key(entry, "mass", where), f"{where}.mass", non_negative=True,

@@ -98,6 +98,15 @@ def robot_files() -> dict[str, str | bytes]:
                                   "    can0: {bitrate: 1000000}\n"
                                   + "".join(f"    c{i}: {{}}\n" for i in range(1000))),
         "actuator-list.yaml": sub(r, r"^actuator: .*$", "actuator: [1, 2]\nx_actuator:"),
+        # cut short inside actuator: (the ranges given, the gains and the rest lost)
+        "actuator-cut-short.yaml": r[: r.index("\n", r.index("  kd: [")) + 1],
+        # cut short inside the physical servo's figures
+        "physical-cut-short.yaml": r[: r.index("\n", r.index("  torque_limit: ")) + 1],
+        "alpha-negative.yaml": sub(r, r"^  alpha: .*$", "  alpha: -0.05"),
+        "alpha-degrees.yaml": sub(r, r"^  alpha: .*$", "  alpha: 45"),
+        "z-tol-negative.yaml": sub(r, r"^  z_tol: .*$", "  z_tol: -2e-3"),
+        "level-tol-zero.yaml": sub(r, r"^  level_tol: .*$", "  level_tol: 0"),
+        "run-kp-zero.yaml": sub(r, r"^  run_kp: .*$", "  run_kp: 0"),
     }
     return out
 
