@@ -503,7 +503,7 @@ def test_the_viewer_replay_starts_has_analytics_off(user_home, tmp_path, monkeyp
     monkeypatch.setattr(replay, "native_viewer", native_viewer)
     monkeypatch.setenv("DISPLAY", ":0")  # without one, replay says to use --web
     log = tmp_path / "x.rrd"
-    log.write_bytes(b"")
+    log.write_bytes(b"RRF2" + b"\x00" * 8)  # a recording's header (an empty file is refused)
     with pytest.raises(SystemExit):
         main(["replay", str(log)])
     assert started["argv"][-1] == str(log)

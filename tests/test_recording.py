@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -424,3 +426,105 @@ def test_the_native_viewer_binds_its_port_to_localhost(tmp_path, monkeypatch):
     assert main(["replay", str(log), "--grpc-port", "12345"]) == 0
     cmd = seen["cmd"]
     assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and cmd[cmd.index("--port") + 1] == "12345"
+
+
+# ------------------------------------------- replay: what is not a recording, busy ports
+
+
+@pytest.fixture
+def no_viewer(monkeypatch):
+    """``replay`` in-process with the viewer never started: a test that got as far as
+    starting it fails instead of replacing the test process (``os.execve``)."""
+    from firmware_tools.cli import replay
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the viewer was started")
+
+    monkeypatch.setattr(replay.os, "execve", refuse)
+    monkeypatch.setattr(replay, "native_viewer", refuse)
+    monkeypatch.setenv("DISPLAY", ":0")
+    return replay
+
+
+def _replay_line(capsys, *argv) -> str:
+    from firmware_tools.cli import main
+
+    assert main(["replay", *argv]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+RRD_HEAD = b"RRF2" + b"\x00" * 8  # enough to pass the header check
+
+
+def _not_recordings(tmp_path):
+    """name -> (path, words its error must hold)."""
+    folder = tmp_path / "runs"
+    folder.mkdir()
+    (folder / "sprint.rrd").write_bytes(RRD_HEAD)
+    empty_folder = tmp_path / "empty-folder.rrd"
+    empty_folder.mkdir()
+    fifo = tmp_path / "fifo.rrd"
+    os.mkfifo(fifo)
+    text = tmp_path / "gait.rrd"
+    text.write_text((GAITS / "sprint.yaml").read_text())
+    binary = tmp_path / "garbage.rrd"
+    binary.write_bytes(bytes(range(256)))
+    empty = tmp_path / "empty.rrd"
+    empty.write_bytes(b"")
+    return {
+        "missing": (tmp_path / "nothing.rrd", "no such file; give a recording"),
+        "directory": (folder, "is a directory, not a recording; it holds sprint.rrd: give "
+                      "one of them"),
+        "empty directory": (empty_folder, "is a directory, not a recording; give the FILE.rrd"),
+        "fifo": (fifo, "is a FIFO (named pipe), not a recording file"),
+        "device": (Path("/dev/null"), "is a device, not a recording file"),
+        "text": (text, "is not a rerun recording (a text file without rerun's RRF header)"),
+        "binary": (binary, "is not a rerun recording (a binary file"),
+        "empty": (empty, "is empty, not a rerun recording"),
+    }
+
+
+@pytest.mark.parametrize("mode", [[], ["--summary"], ["--web"]])
+def test_replay_names_what_a_path_is_when_it_is_not_a_recording(tmp_path, capsys, no_viewer,
+                                                                 mode):
+    for name, (path, words) in _not_recordings(tmp_path).items():
+        line = _replay_line(capsys, str(path), *mode)
+        assert f"error: {path}: " in line and words in line, (name, line)
+        assert "no such recording" not in line
+
+
+def test_replay_web_on_a_port_in_use_names_it_and_a_port_to_try(tmp_path, capsys, no_viewer):
+    log = tmp_path / "sim.rrd"
+    log.write_bytes(RRD_HEAD)
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        line = _replay_line(capsys, str(log), "--web", "--port", str(port), "--grpc-port",
+                            str(free_port()))
+        m = re.fullmatch(rf"firmware-tools replay: error: port {port} on 127\.0\.0\.1 is "
+                         rf"already in use \(another viewer, or another program\); try "
+                         rf"--port (\d+)", line)
+        assert m, line
+        other = int(m.group(1))
+        assert other != port and no_viewer._bind_problem(other) is None  # free to try
+        # the data server's port, by --web and by the native viewer
+        for mode in (["--web", "--port", str(free_port())], []):
+            line = _replay_line(capsys, str(log), *mode, "--grpc-port", str(port))
+            assert f"port {port} on 127.0.0.1 is already in use" in line
+            assert "try --grpc-port " in line and "Traceback" not in line
+    line = _replay_line(capsys, str(log), "--web", "--port", "7", "--grpc-port", "7")
+    assert "--port and --grpc-port are both 7" in line
+
+
+@pytest.mark.parametrize("value", ["0", "70000", "http"])
+def test_replay_ports_out_of_range_are_one_line(capsys, value):
+    from firmware_tools.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "x.rrd", "--web", "--port", value])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"invalid port (1-65535) value: '{value}'" in err[0]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import stat
 import sys
 import time
 import warnings
@@ -23,11 +24,109 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
     g.add_argument("--summary", action="store_true", help="print a summary, no viewer")
-    p.add_argument("--port", type=int, default=9090, help="--web: HTTP port (9090)")
-    p.add_argument("--grpc-port", type=int, default=9876,
+    p.add_argument("--port", "--web-port", dest="port", type=_port, default=WEB_PORT,
+                   help=f"--web: HTTP port of the web viewer, on 127.0.0.1 ({WEB_PORT})")
+    p.add_argument("--grpc-port", type=_port, default=GRPC_PORT,
                    help="port of rerun's data server (the viewer's, or the one behind --web), "
-                   "on 127.0.0.1 (9876)")
+                   f"on 127.0.0.1 ({GRPC_PORT})")
     return p
+
+
+WEB_PORT = 9090
+GRPC_PORT = 9876
+#: What writes a recording, for the errors that say what to give instead.
+WRITERS = "`simulate --log`, `physics --log`, `run --log` or `optimise --log`"
+#: The first bytes of every rerun recording (RRF0 ... RRF2 across rerun's versions).
+RRD_MAGIC = b"RRF"
+
+
+def _port(text: str) -> int:
+    """A TCP port number, 1-65535 (argparse reports anything else in one line)."""
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise ValueError(text)
+    return value
+
+
+_port.__name__ = "port (1-65535)"  # what argparse's one-line error calls it
+
+
+def check_recording(path: Path) -> None:
+    """Refuse, in one line naming what ``path`` is, anything that is not a rerun
+    recording: a missing file, a directory, a FIFO, device or socket (checked with
+    ``os.stat`` before opening: reading a FIFO would block), an empty file, or a file that
+    does not start with rerun's header (a gait table, a CAN log, ...)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file; give a recording (FILE.rrd, as {WRITERS} "
+                        "write it)") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        inside = sorted(p.name for p in path.glob("*.rrd") if p.is_file())
+        which = (f"it holds {', '.join(inside[:3])}{', ...' if len(inside) > 3 else ''}: "
+                 "give one of them" if inside else f"give the FILE.rrd that {WRITERS} wrote")
+        raise UserError(f"{path}: is a directory, not a recording; {which}")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else
+                "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
+                "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        raise UserError(f"{path}: is {kind}, not a recording file; give the FILE.rrd that "
+                        f"{WRITERS} wrote")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        try:
+            head = os.read(fd, 256)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if not head:
+        raise UserError(f"{path}: is empty, not a rerun recording (a run stopped before it "
+                        "wrote anything?)")
+    if not head.startswith(RRD_MAGIC):
+        try:
+            text = head.decode("utf-8")
+            what = ("a text file" if all(c.isprintable() or c in "\t\r\n" for c in text)
+                    else "a binary file")
+        except UnicodeDecodeError:
+            what = "a binary file"
+        raise UserError(f"{path}: is not a rerun recording ({what} without rerun's "
+                        f"{RRD_MAGIC.decode()} header); give the FILE.rrd that {WRITERS} "
+                        "wrote")
+
+
+def check_port(port: int, option: str, taken: tuple[int, ...] = ()) -> None:
+    """Refuse, in one line naming it and a port to try, a port on 127.0.0.1 that the
+    viewer could not listen on (already in use, or privileged): rerun's own error is a
+    screenful. Bound with SO_REUSEADDR as the viewer binds it, so a port a closed
+    connection still holds (TIME_WAIT) is not mistaken for one in use."""
+    problem = _bind_problem(port)
+    if problem is None:
+        return
+    free = next((p for p in range(port + 1, min(port + 101, 65536))
+                 if p not in taken and _bind_problem(p) is None), None)
+    todo = f"try {option} {free}" if free is not None else f"give another {option}"
+    raise UserError(f"port {port} on 127.0.0.1 {problem}; {todo}")
+
+
+def _bind_problem(port: int) -> str | None:
+    """Why the viewer could not listen on 127.0.0.1:``port``, or None."""
+    import errno
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                return "is already in use (another viewer, or another program)"
+            if exc.errno == errno.EACCES:
+                return "needs privileges (a port below 1024)"
+            return f"cannot be listened on ({exc.strerror or exc})"
+    return None
 
 
 def summary(path: Path) -> str:
@@ -66,8 +165,7 @@ def _rerun() -> str:
 
 def run(args: argparse.Namespace) -> int:
     path = Path(args.rrd)
-    if not path.is_file():
-        raise UserError(f"{path}: no such recording")
+    check_recording(path)
     if args.summary:
         try:
             with warnings.catch_warnings():  # rerun warns about damaged files: we say it once
@@ -80,12 +178,18 @@ def run(args: argparse.Namespace) -> int:
         return report(text, 0)
     from firmware_tools.recording.rerun import analytics_off_env
 
+    if args.web and args.port == args.grpc_port:
+        raise UserError(f"--port and --grpc-port are both {args.port}: the web viewer and "
+                        "its data server need a port each")
     if not args.web:
         if not has_display():
             raise UserError(NO_DISPLAY.format(path=path, why="no $DISPLAY or $WAYLAND_DISPLAY"))
+        check_port(args.grpc_port, "--grpc-port")
         # The native viewer also serves its data port: 127.0.0.1 only.
         cmd = [_rerun(), "--bind", "127.0.0.1", "--port", str(args.grpc_port), str(path)]
         return native_viewer(cmd, analytics_off_env(exe=cmd[0]), path)
+    check_port(args.port, "--port", taken=(args.grpc_port,))
+    check_port(args.grpc_port, "--grpc-port", taken=(args.port,))
     cmd = [_rerun(), "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port",
            str(args.port), "--port", str(args.grpc_port), str(path)]
     url = (f"http://127.0.0.1:{args.port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A"
