@@ -15,9 +15,16 @@ import numpy as np
 from firmware_tools.calibration.file import Calibration
 from firmware_tools.cli import add_robot_option, command_parser
 from firmware_tools.cli._bus import BusSession, add_bus_options, open_bus
+from firmware_tools.cli._servotools import (
+    DEFAULT_KP_FRACTION,
+    DEFAULT_SPEED_FRACTION,
+    JOG_TOL,
+    MAX_SPEED_FRACTION,
+)
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
-from firmware_tools.model.robot import RobotDescription, load_robot
+from firmware_tools.model.robot import DEFAULT_ROBOT_PATH, RobotDescription, load_robot
+from firmware_tools.runtime.settings import RuntimeSettings
 from firmware_tools.servos.factory import check_rate
 
 
@@ -31,24 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "joint within its limits at a safe speed and gain, checks that it arrived, then "
         "--hold keeps it or it is released (damping, then motor mode off); `servos zero "
         "JOINT|ID` makes a servo's present position its zero, after a typed `yes` or --yes. "
-        "A fault, missed replies or Ctrl-C during a move end in the runtime's safe stop.",
-        epilog="jog exit codes: 0 done, 2 refused (nothing moved), 3 safety stop or not "
-        "arrived, 5 exit from motor mode not acknowledged, 130 Ctrl-C during the move.")
-    p.add_argument("action", nargs="?", choices=("jog", "zero"),
-                   help="jog one joint, or zero one servo (default: read them all)")
-    p.add_argument("joint", nargs="?", metavar="JOINT|ID",
-                   help="the joint, as LEG.JOINT (FL.q2); zero also takes a CAN id (5, or "
-                   "can0:5)")
-    add_robot_option(p)
-    add_bus_options(p)
-    p.add_argument("--calibration", metavar="CAL.yaml",
-                   help="for model angles (default: the robot folder's calibration, if any; "
-                   "jog needs one)")
-    p.add_argument("--rate", type=float, default=200.0,
-                   help="cycle rate to check against each channel's capacity, and jog's loop "
-                   "rate (200 Hz)")
-    p.add_argument("--json", action="store_true",
-                   help="print one JSON object (with --watch: one per line per refresh)")
+        "A fault, missed replies or Ctrl-C during a move end in the runtime's safe stop. "
+        "`servos jog --help` and `servos zero --help` list their own options.")
+    _shared_options(p)
     w = p.add_argument_group("watch")
     w.add_argument("--watch", action="store_true",
                    help="refresh the table until Ctrl-C (on a terminal in place; otherwise "
@@ -56,26 +48,91 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     w.add_argument("--interval", type=float, default=0.5, metavar="S",
                    help="seconds between refreshes (0.5; 0.05-60)")
     w.add_argument("--count", type=int, metavar="N", help="stop after N refreshes")
-    j = p.add_argument_group("jog")
-    g = j.add_mutually_exclusive_group()
+    actions = p.add_subparsers(dest="action", metavar="{jog,zero}",
+                               help="jog one joint, or zero one servo (default: read them all)")
+    p.set_defaults(action=None, joint=None, by=None, to=None, speed=None, kp=None, kd=None,
+                   tol=None, hold=0.0, yes=False)
+    for name, action in (*((o, "jog") for o in _JOG_ONLY), ("--yes", "zero")):
+        p.add_argument(name, nargs="?", action=_OnlyFor, help=argparse.SUPPRESS,
+                       default=argparse.SUPPRESS, const=action)
+    jog = actions.add_parser(
+        "jog", help="move one joint, then release or hold it",
+        description="Move one joint within its limits at a safe speed and gain, check that it "
+        "arrived, then --hold keeps it or it is released (damping, then motor mode off). The "
+        "other 11 servos get torque-off commands only. A fault, missed replies or Ctrl-C "
+        "during the move end in the runtime's safe stop. Needs a calibration (model angles).",
+        epilog="exit codes: 0 done, 2 refused (nothing moved), 3 safety stop or not arrived, "
+        "5 exit from motor mode not acknowledged, 130 Ctrl-C during the move.")
+    jog.add_argument("joint", metavar="JOINT", help="the joint, as LEG.JOINT (FL.q2)")
+    g = jog.add_mutually_exclusive_group()
     g.add_argument("--by", type=float, metavar="RAD", help="move the joint by RAD (model angle)")
     g.add_argument("--to", type=float, metavar="RAD", help="move the joint to RAD (model angle)")
-    j.add_argument("--speed", type=float, metavar="RAD/S",
-                   help="reference speed (default 0.1·v_m: 0.6 rad/s on the default robot; at "
-                   "most 0.5·v_m)")
-    j.add_argument("--kp", type=float, help="position gain (default 0.25·actuator.run_kp; at "
-                   "most run_kp)")
-    j.add_argument("--kd", type=float, help="damping gain (default actuator.run_kd)")
-    j.add_argument("--tol", type=float, metavar="RAD",
-                   help="the joint must arrive within this (default 0.03 rad; a gait's reach "
-                   "tolerance, 0.05 rad, allows for a loaded stance leg's droop)")
-    j.add_argument("--hold", type=float, nargs="?", const=math.inf, default=0.0, metavar="S",
-                   help="after arriving, hold the joint (S seconds, or until Ctrl-C without S); "
-                   "default: release it at once")
-    z = p.add_argument_group("zero")
-    z.add_argument("--yes", action="store_true",
-                   help="zero without asking (needed when there is no terminal)")
+    v_m = load_robot(DEFAULT_ROBOT_PATH).v_m
+    jog.add_argument("--speed", type=float, metavar="RAD/S",
+                     help=f"reference speed (default {DEFAULT_SPEED_FRACTION:g}·v_m: "
+                     f"{DEFAULT_SPEED_FRACTION * v_m:g} rad/s on the shipped robot, motor.v_m "
+                     f"{v_m:g}; at most {MAX_SPEED_FRACTION:g}·v_m)")
+    jog.add_argument("--kp", type=float,
+                     help=f"position gain (default {DEFAULT_KP_FRACTION:g}·actuator.run_kp; "
+                     "at most run_kp)")
+    jog.add_argument("--kd", type=float, help="damping gain (default actuator.run_kd)")
+    jog.add_argument("--tol", type=float, metavar="RAD",
+                     help=f"the joint must arrive within this (default {JOG_TOL:g} rad; a "
+                     f"gait's reach tolerance, {RuntimeSettings.reach_tol:g} rad, allows for a "
+                     "loaded stance leg's droop)")
+    jog.add_argument("--hold", type=float, nargs="?", const=math.inf, default=0.0,
+                     metavar="S", help="after arriving, hold the joint (S seconds, or until "
+                     "Ctrl-C without S); default: release it at once")
+    _shared_options(jog, under_action="jog")
+    zero = actions.add_parser(
+        "zero", help="make one servo's present position its zero",
+        description="Make a servo's present position its zero, after a typed `yes` (or "
+        "--yes). The calibration of that joint is then wrong (its offset was measured from "
+        "the old zero): recalibrate after.")
+    zero.add_argument("joint", metavar="JOINT|ID",
+                      help="the joint, as LEG.JOINT (FL.q2), or its CAN id (5, or can0:5)")
+    zero.add_argument("--yes", action="store_true",
+                      help="zero without asking (needed when there is no terminal)")
+    _shared_options(zero, under_action="zero")
     return p
+
+
+def _shared_options(p: argparse.ArgumentParser, under_action: str | None = None) -> None:
+    """The options of every form of ``servos``: before the action (``servos --robot R jog
+    ...``) or after it (``servos jog FL.q2 --robot R``). Under an action they have no
+    default, so that one given before the action is not replaced by it; --json (the
+    table's) is not under either action, --rate (the loop rate) only under jog."""
+    first = len(p._actions)
+    add_robot_option(p)
+    add_bus_options(p)
+    p.add_argument("--calibration", metavar="CAL.yaml",
+                   help="for model angles (default: the robot folder's calibration, if any; "
+                   "jog needs one)")
+    if under_action in (None, "jog"):
+        p.add_argument("--rate", type=float, default=RATE,
+                       help="cycle rate to check against each channel's capacity, and jog's "
+                       f"loop rate ({RATE:g} Hz)")
+    if under_action is None:
+        p.add_argument("--json", action="store_true",
+                       help="print one JSON object (with --watch: one per line per refresh)")
+    if under_action:
+        for action in p._actions[first:]:
+            action.default = argparse.SUPPRESS
+
+
+#: The cycle rate checked against the bus, and jog's loop rate (Hz).
+RATE = 200.0
+_JOG_ONLY = ("--by", "--to", "--speed", "--kp", "--kd", "--tol", "--hold")
+
+
+class _OnlyFor(argparse.Action):
+    """An option of one action given before it, or without it (``servos --by 0.1``): one
+    line saying where it goes, instead of argparse's word for the stray value."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        parser.error(f"{option_string} is for `servos {self.const}`: `servos {self.const} "
+                     f"{'JOINT' if self.const == 'jog' else 'JOINT|ID'} {option_string} ...`")
 
 
 def _calibration(args: argparse.Namespace, robot: RobotDescription):  # noqa: ANN202
@@ -96,22 +153,11 @@ def _num(v: float) -> float | None:
 def run(args: argparse.Namespace) -> int:
     if not (args.rate > 0 and math.isfinite(args.rate)):
         raise UserError(f"--rate must be a positive number of Hz, got {args.rate}")
-    if args.action is None and args.joint is not None:
-        raise UserError(f"{args.joint!r}: say what to do with it (`servos jog {args.joint} "
-                        f"--by RAD`, `servos zero {args.joint}`)")
-    if args.action is not None and args.joint is None:
-        raise UserError(f"servos {args.action}: name the joint (e.g. FL.q2)")
-    if args.action != "jog":
-        for opt in ("by", "to", "speed", "kp", "kd", "tol"):
-            if getattr(args, opt) is not None:
-                raise UserError(f"--{opt} is for `servos jog`")
-        if args.hold:
-            raise UserError("--hold is for `servos jog`")
+    # --by ... --hold are options of `servos jog` only, --yes of `servos zero` (argparse
+    # refuses them elsewhere); --watch and --count, given before an action, are not.
     if args.action is not None and (args.watch or args.count is not None):
         raise UserError(f"--watch and --count are for reading the servos, not `servos "
                         f"{args.action}`")
-    if args.yes and args.action != "zero":
-        raise UserError("--yes is for `servos zero`")
     robot = load_robot(args.robot)
     cal = _calibration(args, robot)
     check_outputs({"--can-log": args.can_log},
