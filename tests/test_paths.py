@@ -15,6 +15,7 @@ from firmware_tools.calibration.file import default_calibration_path
 from firmware_tools.calibration.jig import load_jig
 from firmware_tools.cli import main
 from firmware_tools.io import paths
+from firmware_tools.io.errors import FileFormatError
 from firmware_tools.model.robot import load_robot
 from firmware_tools.runtime.store import default_store
 
@@ -58,7 +59,11 @@ def test_gait_names_resolve_to_shipped_gaits_and_paths_stay_paths(empty_cwd):
     assert paths.gait_file("sprint") == paths.packaged_gait("sprint")
     assert paths.gait_file("trot-rotation") == paths.packaged("trot-rotation.yaml")
     assert paths.gait_file("sprint.yaml") == Path("sprint.yaml")  # a file name, even missing
-    assert paths.gait_file("nothing") == Path("nothing")  # for the reader's "no such file"
+    with pytest.raises(FileFormatError, match=r"^nothing: no such file, and no shipped gait "
+                       r"of that name \(shipped: rotation, sprint, trot-rotation, trot-sprint\)"):
+        paths.gait_file("nothing")
+    (empty_cwd / "nothing").write_text("mine")  # unless there is such a file
+    assert paths.gait_file("nothing") == Path("nothing")
     (empty_cwd / "sprint").write_text("mine")  # a file of that name never takes its place
     assert paths.gait_file("sprint") == paths.packaged_gait("sprint")
     assert paths.gait_file("./sprint") == Path("./sprint")  # unless asked for as a file

@@ -22,6 +22,7 @@ from firmware_tools.cli import add_robot_option, command_parser
 from firmware_tools.cli._bus import add_bus_options, open_bus
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
+from firmware_tools.io.paths import JIG_FILE
 from firmware_tools.model.robot import RobotDescription, load_robot
 from firmware_tools.servos.base import read_answering
 
@@ -35,7 +36,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     add_robot_option(p)
     add_bus_options(p)
     p.add_argument("--jig", metavar="FILE",
-                   help="calibration jig (default: the robot folder's jig.yaml, else the shipped)")
+                   help=f"calibration jig (default: the robot folder's {JIG_FILE} if it has "
+                   "one, else the shipped one)")
     p.add_argument("--legs", default=",".join(LEGS), help="legs to calibrate, e.g. FL,RR (all)")
     p.add_argument("--out", metavar="CAL.yaml",
                    help="where to write (default: <robot folder>/calibration/<robot>.yaml)")

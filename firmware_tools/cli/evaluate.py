@@ -7,7 +7,7 @@ import json
 import math
 
 from firmware_tools.cli import add_robot_option, command_parser
-from firmware_tools.io.paths import gait_file
+from firmware_tools.io.paths import gait_file, packaged_gaits
 from firmware_tools.model.events import EVENT_NAMES, event_spec
 from firmware_tools.model.fitness import FITNESSES
 from firmware_tools.model.gait import load_gait
@@ -21,8 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "the file was read, whatever the score; 2 with one line for a bad file.",
     )
     p.add_argument("gait", metavar="GAIT",
-                   help="gait table to evaluate: a file, or a shipped gait by name (sprint, "
-                   "rotation, trot-sprint, trot-rotation)")
+                   help="gait table to evaluate: a file, or a shipped gait by name "
+                   f"({', '.join(packaged_gaits())})")
     add_robot_option(p)
     p.add_argument("--event", choices=EVENT_NAMES, help="score as this event (default: the file's)")
     p.add_argument("--fitness", choices=FITNESSES, default="grounded",

@@ -8,6 +8,7 @@ from firmware_tools.calibration.board import board_pages, write_board
 from firmware_tools.calibration.jig import load_jig
 from firmware_tools.cli import add_robot_option, command_parser
 from firmware_tools.io.outputs import check_outputs
+from firmware_tools.io.paths import JIG_FILE
 from firmware_tools.model.robot import load_robot
 
 
@@ -20,7 +21,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "bar. PDF: one A4-landscape page each (larger if needed); SVG and PNG: the pages "
         "stacked on one sheet. Print at 100 % (actual size).")
     p.add_argument("--out", metavar="FILE", required=True, help="board.pdf, board.svg or .png")
-    p.add_argument("--jig", metavar="FILE", help="calibration jig (default: the shipped one)")
+    p.add_argument("--jig", metavar="FILE",
+                   help=f"calibration jig (default: the robot folder's {JIG_FILE} if it has "
+                   "one, else the shipped one)")
     add_robot_option(p)
     return p
 

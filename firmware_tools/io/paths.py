@@ -24,6 +24,8 @@ import os
 from importlib import resources
 from pathlib import Path
 
+from firmware_tools.io.errors import FileFormatError
+
 ROBOT_FILE = "robot.yaml"
 JIG_FILE = "jig.yaml"
 ENV_ROBOT = "FIRMWARE_TOOLS_ROBOT"
@@ -105,11 +107,16 @@ def gait_file(arg: str | os.PathLike[str]) -> Path:
     """A gait argument as a file: a shipped gait's name (``sprint``, ``trot-rotation``, ...)
     means the shipped gait, anything with a suffix or a folder (``./sprint``,
     ``my.yaml``) a file, as ``run NAME`` means the store's gait: a file of that name in
-    the current folder never takes its place. Anything else is returned as given, for the
-    reader to say "no such file"."""
+    the current folder never takes its place. Another bare name is a file when there is
+    one; when there is none, the error lists the shipped gaits (``evaluate nosuch``)."""
     p = Path(arg)
     if p.suffix or len(p.parts) > 1 or str(arg).startswith("."):
         return p
-    if str(arg) in packaged_gaits():
+    shipped = packaged_gaits()
+    if str(arg) in shipped:
         return packaged_gait(str(arg))
+    if not os.path.lexists(p):
+        raise FileFormatError(p, None, f"no such file, and no shipped gait of that name "
+                              f"(shipped: {', '.join(shipped)}); give a gait file or one of "
+                              "those names")
     return p
