@@ -36,6 +36,10 @@ that gait tables record. Sections of the robot YAML::
       reply_latency: 0                       # ticks the reply's joint state is old
       encoder_noise: 0.00044                 # rad, std of the reported position
 
+An ``actuator:`` section that is given (and not empty) must hold run_kp, run_kd,
+damping_kd and reply_timeout, and the physical servo's nine figures all or none: a
+section cut short is refused naming the first missing field (docs/FORMATS.md).
+
 A robot whose servos speak more than one protocol (a *mixed* robot) names the protocol
 per channel or per joint; the most specific wins (joint, then channel, then
 ``servos.protocol``)::
