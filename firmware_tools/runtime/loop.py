@@ -68,6 +68,7 @@ from firmware_tools.runtime.summary import (
     EXIT_OK,
     EXIT_PREFLIGHT,
     EXIT_UNACKED,
+    Judged,
     RunSummary,
 )
 from firmware_tools.runtime.supervisor import (
@@ -332,24 +333,33 @@ class Runtime:
             self._event(self.clock() - self._t0, text, "warn")
 
     def _judge(self) -> None:
-        """A run that completed is judged on its missed replies and overruns against the
-        robot description's ``runtime`` thresholds: a warning above ``warn_*``, a fault
-        (exit 3) above ``fault_*``."""
+        """A run that completed is judged on its whole-run fractions of missed replies and
+        overruns against the robot description's ``runtime`` thresholds (``self.bounds``):
+        a warning above ``warn_*``, a fault (exit 3) above ``fault_*``. The figures and
+        their thresholds go into the summary, whose verdict line states them."""
         summ, b = self.summary, self.bounds
+        summ.track_limit = (self.s.track_tol, self.s.track_time)
         if summ.ticks == 0:
             return
-        for what, frac, warn, fault in (
+        robots = start_bounds(self.robot)  # the robot's own, when these were loosened
+        for what, frac, warn, fault, own in (
                 ("missed replies", summ.missed_replies / (12 * summ.ticks), b.warn_missed,
-                 b.fault_missed),
-                ("overruns", summ.overruns / summ.ticks, b.warn_overruns, b.fault_overruns)):
-            if frac > fault:
+                 b.fault_missed, robots.fault_missed),
+                ("overruns", summ.overruns / summ.ticks, b.warn_overruns, b.fault_overruns,
+                 robots.fault_overruns)):
+            note = (f"the emulated bus's; {own:.0%} on a real one" if fault > own else "")
+            judged = Judged(what, frac, warn, fault, note)
+            summ.judged.append(judged)
+            if judged.level == "fault":
                 msg = (f"{what}: {frac:.1%} of the run, above the fault threshold {fault:.0%} "
-                       "(runtime section of the robot description)")
+                       f"({note or 'runtime section of the robot description'})")
                 summ.faults.append(msg)
                 summ.fail(EXIT_FAULT)
                 self._event(self.clock() - self._t0, msg, "error")
-            elif frac > warn:
-                self._warn(f"{what}: {frac:.1%} of the run, above {warn:.0%}")
+            elif judged.level == "warning":
+                self._warn(f"{what}: {frac:.1%} of the run, above the warning level {warn:.0%} "
+                           f"(a fault above {fault:.0%}{', ' + note if note else ''})")
+
     def _wait(self, deadline: float) -> float:
         """Collect the servos' replies to this tick's setpoints until the absolute deadline
         ``deadline`` (the next tick's release), then sleep what is left of it; returns the

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from firmware_tools.model.engine import EngineEvent
@@ -15,6 +16,81 @@ from firmware_tools.model.events import event_spec
 #: code stays 3 and the summary names those servos). 2 (a bad option or file) comes from
 #: the CLI.
 EXIT_OK, EXIT_FAULT, EXIT_PREFLIGHT, EXIT_UNACKED = 0, 3, 4, 5
+
+#: How many servos a folded warning names before "…".
+FOLD_NAMES = 4
+
+
+class ServoWarning(str):
+    """A judged warning about one servo: its text, plus what it says (``what``, shared by
+    every servo the same thing happened to), this servo's part (``detail``, e.g. "FL q1
+    after 3"), and what the worst of them means (``tail``, a format string of ``rank``):
+    the summary folds the warnings of one ``what`` into one line (:func:`fold_warnings`)."""
+
+    what: str
+    detail: str
+    tail: str
+    rank: float
+    joint: int
+
+    def __new__(cls, text: str, what: str, detail: str, tail: str = "",
+                rank: float = 0.0, joint: int = 0) -> ServoWarning:
+        self = super().__new__(cls, text)
+        self.what, self.detail, self.tail, self.rank = what, detail, tail, rank
+        self.joint = joint
+        return self
+
+
+def fold_warnings(warnings: Iterable[str]) -> list[str]:
+    """The warnings as the summary shows them: those of one servo each stay as they are,
+    those of one kind on several servos become one line with a count, e.g. "answered
+    again after missing replies: 12 servos (FL q1 after 3, FL q2 after 4, …): their
+    replies may be up to 5 periods late"; in the order each kind first came."""
+    groups: dict[str, list[ServoWarning]] = {}
+    order: list[str | list[ServoWarning]] = []
+    for w in warnings:
+        if isinstance(w, ServoWarning):
+            if w.what not in groups:
+                groups[w.what] = []
+                order.append(groups[w.what])
+            groups[w.what].append(w)
+        else:
+            order.append(w)
+    out = []
+    for item in order:
+        if isinstance(item, str):
+            out.append(item)
+            continue
+        if len(item) == 1:
+            out.append(str(item[0]))
+            continue
+        names = ", ".join(w.detail for w in sorted(item, key=lambda w: w.joint)[:FOLD_NAMES])
+        more = ", …" if len(item) > FOLD_NAMES else ""
+        worst = max(item, key=lambda w: w.rank)
+        tail = f": {worst.tail.format(rank=worst.rank)}" if worst.tail else ""
+        out.append(f"{item[0].what}: {len(item)} servos ({names}{more}){tail}")
+    return out
+
+
+@dataclass(frozen=True)
+class Judged:
+    """One whole-run figure judged at the end of a run against its thresholds."""
+
+    what: str  # "missed replies"
+    fraction: float  # of the run
+    warn: float  # a warning above this fraction ...
+    fault: float  # ... a fault (exit 3) above this one
+    note: str = ""  # where the fault threshold comes from, when it is not the robot's
+
+    @property
+    def level(self) -> str:
+        return "fault" if self.fraction > self.fault else \
+            "warning" if self.fraction > self.warn else "ok"
+
+    def describe(self) -> str:
+        note = f": {self.note}" if self.note else ""
+        return (f"{self.what} {self.fraction:.1%} (warning >{self.warn:.0%}, fault "
+                f">{self.fault:.0%}{note})")
 
 
 @dataclass
@@ -36,6 +112,10 @@ class RunSummary:
     missed_replies: int = 0
     warnings: list[str] = field(default_factory=list)  # judged, not faults: the run went on
     unacknowledged: list[int] = field(default_factory=list)  # joints not confirmed limp
+    #: The whole-run figures as the end of the run judged them (missed replies, overruns);
+    #: empty when the run was not judged (a safety stop, a refused pre-flight).
+    judged: list[Judged] = field(default_factory=list)
+    track_limit: tuple[float, float] | None = None  # (rad, s): the tracking fault's bound
 
     def fail(self, code: int) -> None:
         """Raise the exit code to ``code``. A safety stop (3) stays 3 when an exit is also
@@ -65,6 +145,40 @@ class RunSummary:
             f"  largest tracking error {self.max_tracking_error * 1000:.1f} mrad",
             f"  faults: {', '.join(self.faults) if self.faults else 'none'}",
         ]
-        if self.warnings:
-            lines.append(f"  warnings: {'; '.join(self.warnings)}")
+        warnings = fold_warnings(self.warnings)
+        if warnings:
+            lines.append(f"  warnings ({len(warnings)}):")
+            lines += [f"    {w}" for w in warnings]
+        lines.append(self.verdict())
         return "\n".join(lines)
+
+    def verdict(self) -> str:
+        """The run's verdict in one line, derived from its exit code and the thresholds
+        that set it: PASS (0, within every threshold), PASS WITH WARNINGS (0), FAULT (3),
+        REFUSED (4, the pre-flight: nothing moved), CHECK THE ROBOT (5)."""
+        code = self.exit_code
+        figures = [j.describe() for j in self.judged]
+        if self.track_limit is not None:
+            tol, t = self.track_limit
+            figures.append(f"largest tracking error {self.max_tracking_error * 1000:.0f} mrad "
+                           f"(fault >{tol * 1000:.0f} mrad for {t:g} s)")
+        if code == EXIT_PREFLIGHT:
+            word, why = "REFUSED", f"pre-flight: {self.faults[0] if self.faults else self.stop}" \
+                "; nothing moved"
+        elif code == EXIT_FAULT:
+            first = next((f for f in self.faults if any(f.startswith(j.what)
+                                                         for j in self.judged)), None)
+            first = first or (self.faults[0] if self.faults else self.stop)
+            more = len(self.faults) - 1
+            word, why = "FAULT", first + (f" (and {more} more)" if more > 0 else "")
+            figures = []  # the fault is the verdict; the figures are above
+        elif code == EXIT_UNACKED:
+            word = "CHECK THE ROBOT"
+            why = next((f for f in self.faults if "acknowledgement" in f), self.stop)
+            figures = []
+        else:
+            n = len(fold_warnings(self.warnings))
+            word = "PASS WITH WARNINGS" if n else "PASS"
+            why = f"{n} warning{'s' if n > 1 else ''}" if n else ""
+        text = "; ".join(x for x in (why, ", ".join(figures)) if x)
+        return f"verdict: {word} (exit {code})" + (f": {text}" if text else "")

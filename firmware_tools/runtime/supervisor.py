@@ -14,6 +14,7 @@ import numpy as np
 
 from firmware_tools import JOINTS, LEGS
 from firmware_tools.runtime.settings import RuntimeSettings
+from firmware_tools.runtime.summary import ServoWarning
 
 
 class SafetyFault(Exception):
@@ -50,9 +51,14 @@ class Supervisor:
             # old feedback) or may have lost n replies. Which, only the end of the run can
             # tell (the runtime listens for late replies after the exits); say so now.
             self._suspect[j] = True
-            self.warnings.append(
-                f"{self.describe(int(j))} answered again after {self.missed[j]} missing "
-                f"replies: its replies may be up to {self.missed[j]} periods late")
+            n = int(self.missed[j])
+            self.warnings.append(ServoWarning(
+                f"{self.describe(int(j))} answered again after {n} missing replies: its "
+                f"replies may be up to {n} periods late",
+                what="answered again after missing replies",
+                detail=f"{LEGS[j // 3]} {JOINTS[j % 3]} after {n}",
+                tail="their replies may be up to {rank:g} periods late", rank=n,
+                joint=int(j)))
         self.missed = np.where(got, 0, self.missed + 1)
         worst = int(np.argmax(self.missed))
         if self.missed[worst] >= self.s.missed_ticks:
@@ -161,5 +167,10 @@ class ServoHealth:
         for k in np.flatnonzero(temperature > self.warn_temperature):
             if int(k) not in self.warned:
                 self.warned.add(int(k))
-                warn(f"servo {self.describe(int(k))} at {temperature[k]:.0f} °C, above "
-                     f"{self.warn_temperature:g} °C")
+                t = float(temperature[k])
+                warn(ServoWarning(
+                    f"servo {self.describe(int(k))} at {t:.0f} °C, above "
+                    f"{self.warn_temperature:g} °C",
+                    what=f"servos above {self.warn_temperature:g} °C",
+                    detail=f"{LEGS[k // 3]} {JOINTS[k % 3]} {t:.0f} °C",
+                    tail="the hottest at {rank:.0f} °C", rank=t, joint=int(k)))

@@ -1,0 +1,145 @@
+"""Issue 26: every command that measures ends with one verdict line, from the thresholds
+that gate it, and its exit code follows it; warnings repeated per servo are one line.
+
+The runs are on simulated time (``hil/ideal.py``'s ideal servos, with its seeded missing
+replies and clock jumps), so every figure is the same on every machine.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from firmware_tools.runtime.loop import EXIT_FAULT, EXIT_OK, EXIT_PREFLIGHT, RuntimeSettings
+from firmware_tools.runtime.plausibility import emulated_bounds
+from firmware_tools.runtime.summary import ServoWarning, fold_warnings
+from tests.test_runtime import ideal_run, move_ticks
+
+
+def verdict(summary) -> str:
+    """The summary's last line, which is its verdict."""
+    last = summary.format().splitlines()[-1]
+    assert last == summary.verdict() and last.startswith("verdict: ")
+    return last
+
+
+def missing(fraction: float, joints=range(12)):
+    def setup(servos, rt):
+        for j in joints:
+            servos.inject(j, "missing", fraction=fraction, seed=j)
+    return setup
+
+
+# ------------------------------------------------------------------------- run
+
+def test_a_clean_run_passes_and_says_against_what(robot, trot_sprint):
+    summary, _, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=2))
+    assert summary.exit_code == EXIT_OK
+    assert verdict(summary) == (
+        "verdict: PASS (exit 0): missed replies 0.0% (warning >1%, fault >10%), overruns "
+        "0.0% (warning >1%, fault >10%), largest tracking error 0 mrad (fault >250 mrad for "
+        "0.1 s)")
+
+
+def test_missed_replies_between_the_warning_and_the_fault_pass_with_a_warning(robot,
+                                                                               trot_sprint):
+    summary, _, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=2), missing(0.5, [7]))
+    frac = summary.missed_replies / (12 * summary.ticks)
+    assert 0.01 < frac < 0.10
+    assert summary.exit_code == EXIT_OK
+    line = verdict(summary)
+    assert line.startswith("verdict: PASS WITH WARNINGS (exit 0): ")
+    assert f"missed replies {frac:.1%} (warning >1%, fault >10%)" in line
+    assert f"missed replies: {frac:.1%} of the run, above the warning level 1%" in \
+        summary.format()
+
+
+def test_missed_replies_above_the_fault_threshold_are_a_fault_exit_3(robot, trot_sprint):
+    summary, servos, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=2),
+                                   missing(0.15))
+    frac = summary.missed_replies / (12 * summary.ticks)
+    assert frac > 0.10 and summary.stop.startswith("controlled stop")  # the run completed
+    assert summary.exit_code == EXIT_FAULT
+    assert verdict(summary) == (f"verdict: FAULT (exit 3): missed replies: {frac:.1%} of the "
+                                "run, above the fault threshold 10% (runtime section of the "
+                                "robot description)")
+    assert servos.last_frames() == ["exit"] * 12
+
+
+def test_the_emulated_bus_says_its_fault_threshold_is_its_own(robot, trot_sprint):
+    def setup(servos, rt):
+        missing(0.15)(servos, rt)
+        rt.bounds = emulated_bounds(rt.bounds)  # as `run --bus virtual` does
+
+    summary, _, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=2), setup)
+    frac = summary.missed_replies / (12 * summary.ticks)
+    assert summary.exit_code == EXIT_OK
+    line = verdict(summary)
+    assert line.startswith("verdict: PASS WITH WARNINGS (exit 0): ")
+    assert (f"missed replies {frac:.1%} (warning >1%, fault >50%: the emulated bus's; 10% on "
+            "a real one)") in line
+
+
+@pytest.mark.parametrize(("left", "word", "code"), [(16, "PASS WITH WARNINGS", EXIT_OK),
+                                                     (100, "FAULT", EXIT_FAULT)])
+def test_overruns_are_judged_over_the_whole_run(robot, trot_sprint, left, word, code):
+    """The clock jumps 2.5 periods ``left`` ticks before the end: every tick from there on
+    is an overrun (test_runtime.test_overrun_streak_is_a_safe_stop), the streak fault
+    set out of reach, so only the whole run's fraction judges them."""
+    s = RuntimeSettings(cycles=2, overrun_streak=10**6)
+    n = ideal_run(robot, trot_sprint, s)[0].ticks
+    summary, _, _ = ideal_run(robot, trot_sprint, s,
+                              lambda sv, rt: sv.jump(move_ticks(s) + n - left, 2.5),
+                              realtime=True)
+    frac = summary.overruns / summary.ticks
+    assert summary.ticks == n and summary.overruns in (left, left + 1)
+    assert summary.exit_code == code
+    line = verdict(summary)
+    assert line.startswith(f"verdict: {word} (exit {code})")
+    if code == EXIT_OK:
+        assert f"overruns {frac:.1%} (warning >1%, fault >10%)" in line
+    else:
+        assert f"overruns: {frac:.1%} of the run, above the fault threshold 10%" in line
+
+
+def test_a_tracking_fault_is_the_verdict(robot, trot_sprint):
+    s = RuntimeSettings(cycles=2, track_tol=0.04, track_time=0.05)
+    summary, _, _ = ideal_run(robot, trot_sprint, s,
+                              lambda sv, rt: sv.inject(2, "stuck", at=move_ticks(s) + 5))
+    assert summary.exit_code == EXIT_FAULT
+    assert verdict(summary) == "verdict: FAULT (exit 3): tracking error of FL q3 above 0.04 " \
+        "rad for 0.05 s"
+
+
+def test_a_refused_preflight_is_the_verdict(robot, trot_sprint):
+    summary, _, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=1),
+                              lambda sv, rt: sv.inject(4, "dead"))
+    assert summary.exit_code == EXIT_PREFLIGHT
+    line = verdict(summary)
+    assert line.startswith("verdict: REFUSED (exit 4): pre-flight: no reply from FR q2")
+    assert line.endswith("; nothing moved")
+
+
+# ------------------------------------------------------------ per-servo folding
+
+def test_servos_that_answered_again_are_one_line_with_a_count(robot, trot_sprint):
+    summary, _, _ = ideal_run(robot, trot_sprint, RuntimeSettings(cycles=2), missing(0.3))
+    resumed = [w for w in summary.warnings if isinstance(w, ServoWarning)]
+    assert len(resumed) == 12  # each servo fell silent for 3 ticks or more, then answered
+    shown = [ln.strip() for ln in summary.format().splitlines()]
+    (line,) = [ln for ln in shown if "answered again" in ln]
+    worst = max(w.rank for w in resumed)
+    assert line.startswith("answered again after missing replies: 12 servos (FL q1 after ")
+    assert ", …): their replies may be up to " in line and line.endswith(
+        f"{worst:g} periods late")
+    assert len(line) < 200
+
+
+def test_fold_keeps_a_single_servos_warning_and_other_warnings_as_they_are():
+    one = ServoWarning("servo FR q2 (id 5 on can0) at 75 °C, above 70 °C",
+                       what="servos above 70 °C", detail="FR q2 75 °C", rank=75, joint=4)
+    assert fold_warnings(["note", one]) == ["note", str(one)]
+    two = ServoWarning("servo FL q1 (id 1 on can0) at 80 °C, above 70 °C",
+                       what="servos above 70 °C", detail="FL q1 80 °C",
+                       tail="the hottest at {rank:.0f} °C", rank=80, joint=0)
+    assert fold_warnings([one, "note", two]) == [
+        "servos above 70 °C: 2 servos (FL q1 80 °C, FR q2 75 °C): the hottest at 80 °C", "note"]
