@@ -255,14 +255,15 @@ def test_physics_result_and_cli_carry_the_feasibility_and_convergence(robot, tro
                 "joint_speed_p95", "airborne", "slip_median", "slip_max", "impact"):
         assert isinstance(d[key], float) and math.isfinite(d[key]), key
     assert 0 < d["peak_torque_ratio"] <= 1.0 + 1e-12 and 1.0 < d["impact"]
-    assert main(["physics", "trot-sprint", "--cycles", "2", "--json", "--convergence"]) == 0
+    # exit 1: the trot is not static walking (its verdict), though it converges
+    assert main(["physics", "trot-sprint", "--cycles", "2", "--json", "--convergence"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["peak_joint_speed"] == pytest.approx(d["peak_joint_speed"], rel=1e-9)
     conv = out["convergence"]
     assert conv["passed"] and conv["tolerance"] == 0.1 and conv["fine"]["speed"] > 0
     assert conv["speed_diff"] == pytest.approx(
         abs(conv["fine"]["speed"] - d["speed"]) / d["speed"], rel=1e-9)
-    assert main(["physics", "trot-sprint", "--cycles", "2"]) == 0
+    assert main(["physics", "trot-sprint", "--cycles", "2"]) == 1
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].startswith("feasibility: peak torque") and "impact" in lines[1]
 

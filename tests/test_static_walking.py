@@ -9,6 +9,7 @@ physics and robust fitnesses and the robustness report.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -297,11 +298,16 @@ def test_a_bad_bound_is_one_line_from_the_cli(tmp_path):
 def test_physics_cli_prints_the_contact_fractions_and_the_verdict(capsys):
     from firmware_tools.cli import main
 
-    assert main(["physics", "sprint", "--cycles", "2", "--evaluator", "fast"]) == 0
+    assert main(["physics", "sprint", "--cycles", "2", "--evaluator", "fast"]) == 1
     out = capsys.readouterr().out.splitlines()
     line = next(ln for ln in out if ln.startswith("static walking:"))
     assert "0 / 1 / 2 / 3 / 4 feet loaded" in line and "flight" in line
     assert "FAILED: no foot loaded" in line
+    # the verdict, last: the rule fails the run, its measured speed shown beside it
+    assert re.fullmatch(r"verdict: FAIL \(exit 1\): not static walking; speed \+0\.\d{4} m/s = "
+                        r"\d+% of the model's \(pass >=70%\); flight \d+\.\d% \(pass <=2\.0%\), "
+                        r"CG outside the loaded support \d+\.\d% \(pass <=5\.0%\)",
+                        out[-1]), out[-1]
 
 
 # ------------------------------------------------------- the fitnesses and the report

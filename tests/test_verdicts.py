@@ -143,3 +143,35 @@ def test_fold_keeps_a_single_servos_warning_and_other_warnings_as_they_are():
                        tail="the hottest at {rank:.0f} °C", rank=80, joint=0)
     assert fold_warnings([one, "note", two]) == [
         "servos above 70 °C: 2 servos (FL q1 80 °C, FR q2 75 °C): the hottest at 80 °C", "note"]
+
+
+# --------------------------------------------------------------------- physics
+
+def test_physics_passes_a_gait_that_meets_the_rule_and_exits_0(capsys):
+    from firmware_tools.cli import main
+
+    assert main(["physics", "trot-rotation", "--cycles", "1", "--evaluator", "fast"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("verdict: PASS (exit 0): speed +0.")
+    assert "of the model's (pass >=70%); flight 0.0% (pass <=2.0%)" in last
+
+
+def test_physics_fails_on_the_robots_own_bounds(tmp_path, capsys):
+    """The same run against a robot whose physics: bounds it breaks: FAIL, exit 1."""
+    import yaml
+
+    from firmware_tools.cli import main
+    from tests.conftest import GAITS
+
+    data = yaml.safe_load((GAITS / "robot.yaml").read_text())
+    data["physics"] = {"max_flight": 0.02, "max_outside_support": 0.0001}
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(data))
+    import json
+
+    assert main(["physics", "trot-sprint", "--robot", str(path), "--cycles", "1",
+                 "--evaluator", "fast", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"]["passed"] is False
+    assert out["verdict"]["line"].startswith("verdict: FAIL (exit 1): not static walking; ")
+    assert "(pass <=0.0%)" in out["verdict"]["line"]

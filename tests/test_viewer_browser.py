@@ -134,7 +134,7 @@ def test_replay_web_shows_the_layout_in_headless_chromium(tmp_path):
 
     log = tmp_path / "demo.rrd"
     res = cli("physics", "trot-sprint", "--cycles", "1", "--log", str(log))
-    assert res.returncode == 0, res.stderr
+    assert res.returncode == 1, res.stderr  # the trot is not static walking: a FAIL verdict
     want_views = blueprint_views(log)
     want = read_rrd(log)
     assert PHYSICS_ROBOT_VIEW in want_views and TORQUE_VIEW in want_views

@@ -22,7 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "servos' torque-speed line, peak joint speed, time with no foot down, stance slip "
         "speed, impact force) and the static-walking figures (the fraction of ticks with 0-4 "
         "feet loaded, flight, the CG outside the loaded feet's support, the longest flight) "
-        "with the verdict of the robot's physics: bounds (SPEC §6c). Deterministic.")
+        "with the verdict of the robot's physics: bounds (SPEC §6c). Ends with one verdict "
+        "line: PASS (exit 0) when it neither falls nor faults, walks statically and makes at "
+        "least 70 %% of the model's speed, else FAIL (exit 1). Deterministic.")
     p.add_argument("gait", metavar="GAIT.yaml")
     add_robot_option(p)
     p.add_argument("--cycles", type=int, default=20, help="gait cycles (20)")
@@ -41,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     try:
         from firmware_tools.physics.bus import steps_per_period
-        from firmware_tools.physics.check import physics_check
+        from firmware_tools.physics.check import physics_check, physics_verdict
         from firmware_tools.physics.model import TIMESTEP
     except ImportError as exc:  # mujoco missing
         raise UserError(f"the physics check needs the mujoco package: {exc}") from None
@@ -77,10 +79,16 @@ def run(args: argparse.Namespace) -> int:
         from firmware_tools.physics.feasibility import convergence
 
         conv = convergence(gait, robot, cycles=args.cycles, rate=args.rate, coarse=res)
+    passed, verdict = physics_verdict(res, robot.static_bounds)
+    if conv is not None and not conv.passed:
+        head, rest = verdict.split("): ", 1)
+        verdict = f"verdict: FAIL (exit 1): not converged at half the timestep; {rest}"
+        passed = False
     if args.json:
         out = res.to_dict()
         if conv is not None:
             out["convergence"] = conv.to_dict()
+        out["verdict"] = {"passed": passed, "line": verdict}
         print(json.dumps(out))
     else:
         print(res.format())
@@ -90,4 +98,5 @@ def run(args: argparse.Namespace) -> int:
             print(conv.format())
         if args.log:
             print(f"rerun log: {args.log}")
-    return 0 if conv is None or conv.passed else 1
+        print(verdict)
+    return 0 if passed else 1

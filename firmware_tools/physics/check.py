@@ -120,6 +120,34 @@ class PhysicsResult:
                 f"outside the loaded support {self.outside_support:.1%}: {verdict}")
 
 
+def physics_verdict(r: PhysicsResult, bounds: StaticBounds) -> tuple[bool, str]:
+    """The physics rule on one run, as ``physics`` ends with it: ``(passed, line)``. A run
+    passes when it neither falls nor faults, walks statically (SPEC §6c, ``bounds``: the
+    robot's ``physics:`` section) and makes at least :data:`PHYSICS_RATIO` of the model's
+    speed; the line states the measured figures beside each bound (exit 1 on a FAIL)."""
+    unit = event_spec(r.event).speed_unit
+    fails = []
+    if r.fell:
+        fails.append("fell" + (f" ({r.reason})" if r.reason else ""))
+    elif r.reason is not None:
+        fails.append(f"fault: {r.reason}")
+    if not (math.isfinite(r.ratio) and r.ratio >= PHYSICS_RATIO):
+        fails.append(f"below {PHYSICS_RATIO:.0%} of the model's speed")
+    if not r.static_ok:
+        fails.append("not static walking")
+    speed = (f"speed {r.speed:+.4f} {unit} = {r.ratio:.0%} of the model's (pass "
+             f">={PHYSICS_RATIO:.0%})")
+    if math.isfinite(r.flight):
+        static = (f"flight {r.flight:.1%} (pass <={bounds.max_flight:.1%}), CG outside the "
+                  f"loaded support {r.outside_support:.1%} (pass "
+                  f"<={bounds.max_outside_support:.1%})")
+    else:
+        static = "static walking not measured"
+    passed = not fails
+    head = f"verdict: {'PASS (exit 0)' if passed else 'FAIL (exit 1)'}: "
+    return passed, head + "".join(f"{f}; " for f in fails) + f"{speed}; {static}"
+
+
 # ------------------------------------------------ what both evaluators measure
 # The observer's measurements, once: a float state vector ``m`` (indices below) and the
 # feet's stance starts ``stance`` (4, 2), updated by :func:`observe` once per gait tick.
