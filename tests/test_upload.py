@@ -190,7 +190,8 @@ def test_installs_a_gait_at_the_threshold_and_prints_its_robustness(setup, robot
     line = res.stdout.strip().splitlines()[-1]
     for words in ("random 8 robots: success 62% at 70 % of the model's speed (100% at 50 %), "
                   "0 static-walking failures",
-                  "speed p10 0.410 p50 0.470 p90 0.500 m/s", "fixed set 50%",
+                  "scored (a fall, a fault or a static failure counts 0) p10 0.410 p50 0.470 "
+                  "p90 0.500 rad/s", "fixed set 50%",
                   "60-cycle run 81%"):
         assert words in line, line
     assert "rob" in {p.stem for p in store.iterdir()}
@@ -290,10 +291,10 @@ def test_a_report_written_by_robustness_write_is_the_one_upload_reads(setup):
     path.write_text(yaml.safe_dump(d))
     res = cli("robustness", str(path), "--cycles", "1", "--random", "2", "--tiny", "0",
               "--long", "0", "--workers", "1", "--write")
-    assert res.returncode == 0, res.stderr
     rep = yaml.safe_load(path.read_text())["evaluation"]["robustness"]
     assert rep["random"]["runs"] == 2 and len(rep["motion_sha256"]) == 64
     s70 = rep["random"]["success_70"]
+    assert res.returncode == (0 if s70 >= 0.7 else 1), res.stderr  # its verdict: the gate's
     res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),
               "--min-success", str(s70))
     assert res.returncode == 0, res.stderr

@@ -7,6 +7,7 @@ replies and clock jumps), so every figure is the same on every machine.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from firmware_tools.runtime.loop import EXIT_FAULT, EXIT_OK, EXIT_PREFLIGHT, RuntimeSettings
@@ -175,3 +176,77 @@ def test_physics_fails_on_the_robots_own_bounds(tmp_path, capsys):
     assert out["verdict"]["passed"] is False
     assert out["verdict"]["line"].startswith("verdict: FAIL (exit 1): not static walking; ")
     assert "(pass <=0.0%)" in out["verdict"]["line"]
+
+
+# ------------------------------------------------------------------ robustness
+
+def hopping_report(gait, static_ok=False, n=8):
+    """A report on ``gait`` whose random robots walk at 93-97 % of the model's speed;
+    ``static_ok=False``: all of them break the static-walking rule."""
+    from firmware_tools.physics.robustness import RobustnessReport
+    from firmware_tools.runtime.settings import RuntimeSettings
+    from firmware_tools.runtime.store import motion_sha256
+    from tests.test_static_walking import _result
+
+    rep = RobustnessReport(gait.name, gait.event, 20, 1, motion_sha256(gait),
+                           reach_tol=RuntimeSettings().reach_tol)
+    bad = {} if static_ok else dict(flight=0.12, loaded_0=0.12, static_ok=False,
+                                    static_reason="no foot loaded 12.0% ...")
+    rep.runs["random"] = [(f"r{i}", _result(event=gait.event, speed=0.2 * r, ratio=r, **bad))
+                          for i, r in enumerate(np.linspace(0.93, 0.97, n))]
+    return rep
+
+
+def test_robustness_shows_the_measured_speeds_beside_the_rules_zeros(trot_sprint):
+    rep = hopping_report(trot_sprint)
+    b = rep.to_dict()["random"]
+    assert b["speed_quantiles"]["p50"] == 0.0  # the stored, scored figure keeps its meaning
+    assert b["measured_speed_quantiles"]["p50"] == pytest.approx(0.19)
+    assert b["measured_ratio_quantiles"]["p10"] == pytest.approx(0.934)
+    text = rep.format()
+    assert ("speed as measured p10 0.187 p50 0.190 p90 0.193 m/s (93%-97% of the model's); "
+            "scored (a fall, a fault or a static failure counts 0) p10 0.000 p50 0.000 p90 "
+            "0.000 m/s") in text
+
+
+def test_robustness_verdict_is_uploads_gate(trot_sprint):
+    from firmware_tools.runtime.store import gate_verdict
+
+    passed, line = gate_verdict(hopping_report(trot_sprint).to_dict(), trot_sprint, 0.7)
+    assert passed is False
+    assert line == ("verdict: FAIL (exit 1): upload's gate: success 0% of 8 random robots (no "
+                    "fall or fault, static walking, >= 70 % of the model's speed), below "
+                    "--min-success 70%; 8 of 8 break the static-walking rule; as measured the "
+                    "median robot walks at 0.190 m/s (95% of the model's)")
+    passed, line = gate_verdict(hopping_report(trot_sprint, static_ok=True).to_dict(),
+                                trot_sprint, 0.7)
+    assert passed is True and line.startswith("verdict: PASS (exit 0): upload's gate: success "
+                                              "100% of 8 random robots")
+    passed, line = gate_verdict({"cycles": 20, "seed": 1}, trot_sprint, 0.7)
+    assert passed is None and line.startswith("verdict: NOT JUDGED (exit 0): no random robots")
+
+
+def test_an_old_report_without_measured_speeds_is_still_read(robot):
+    """A report stored before the measured speeds were (the shipped gaits carry one):
+    read as before, its scored speeds labelled as such."""
+    from firmware_tools.model.gait import load_gait
+    from firmware_tools.runtime.store import stored_robustness
+    from tests.conftest import GAITS
+
+    rob = stored_robustness(load_gait(GAITS / "sprint.yaml", robot))
+    assert rob.runs == 32 and rob.success == 0.0
+    assert "scored (a fall, a fault or a static failure counts 0) p10 0.000" in rob.summary
+    assert "no measured speeds in this report (made before they were stored)" in rob.summary
+
+
+def test_robustness_cli_exits_by_its_verdict(capsys):
+    from firmware_tools.cli import main
+
+    code = main(["robustness", "trot-sprint", "--cycles", "1", "--random", "1", "--tiny", "0",
+                 "--long", "0", "--workers", "1"])
+    out = capsys.readouterr().out.splitlines()
+    assert code == 1 and out[-1].startswith("verdict: FAIL (exit 1): upload's gate: success 0%")
+    assert any("speed as measured p10 0.0" in ln for ln in out)
+    assert main(["robustness", "trot-sprint", "--cycles", "1", "--random", "1", "--tiny", "0",
+                 "--long", "0", "--workers", "1", "--min-success", "0"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("verdict: PASS (exit 0)")

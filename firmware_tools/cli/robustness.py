@@ -7,11 +7,13 @@ import json
 import sys
 
 from firmware_tools.cli import add_robot_option, command_parser
+from firmware_tools.cli.upload import fraction
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
 from firmware_tools.io.paths import gait_file
 from firmware_tools.model.gait import load_gait
 from firmware_tools.model.robot import load_robot
+from firmware_tools.runtime.store import DEFAULT_MIN_SUCCESS, gate_verdict
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -23,8 +25,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "`randomise:` ranges, tiny perturbations (gains ±5 %, friction ±2 %) for the spread, "
         "and one long nominal run. Prints success fractions (no fall or fault, static walking "
         "by the robot's physics: bounds, at least 50 % and 70 % of the model's speed), speed "
-        "quantiles and the static-walking figures (static failures, median flight and CG "
-        "outside the loaded support).")
+        "quantiles (as measured, and as scored: a fall, a fault or a static failure counts 0) "
+        "and the static-walking figures (static failures, median flight and CG outside the "
+        "loaded support). Ends with the verdict of upload's gate on the random set: PASS (exit "
+        "0) at --min-success or more, FAIL (exit 1) below; NOT JUDGED (exit 0) with --random 0.")
     p.add_argument("gait", metavar="GAIT", help="a gait file, or a shipped gait by name")
     add_robot_option(p)
     p.add_argument("--cycles", type=int, default=20, help="gait cycles per run (20)")
@@ -41,6 +45,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--write", action="store_true",
                    help="store the report in the gait file's evaluation (robustness)")
+    p.add_argument("--min-success", type=fraction, default=DEFAULT_MIN_SUCCESS,
+                   metavar="FRACTION",
+                   help="the verdict's threshold, as upload's: the least fraction of the random "
+                   f"robots that must succeed (default {DEFAULT_MIN_SUCCESS:g}; 0.8 or 80%%)")
     return p
 
 
@@ -77,8 +85,11 @@ def run(args: argparse.Namespace) -> int:
         finally:
             if bar is not None:
                 bar.close()
+    stored = report.to_dict()
+    passed, verdict = gate_verdict(stored, gait, args.min_success)
     if args.json:
-        print(json.dumps({"gait": gait.name, **report.to_dict()}))
+        print(json.dumps({"gait": gait.name, **stored,
+                          "verdict": {"passed": passed, "line": verdict}}))
     else:
         print(report.format())
     if args.write:
@@ -88,8 +99,10 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--write: {path} is a shipped gait inside the installed package; "
                             "copy it into your robot folder first")
         evaluation = dict(gait.evaluation or {})
-        evaluation["robustness"] = report.to_dict()
+        evaluation["robustness"] = stored
         gait.with_waypoints(gait.waypoints, evaluation=evaluation).save(path)
         if not args.json:
             print(f"stored in {path} (evaluation.robustness)")
-    return 0
+    if not args.json:
+        print(verdict)
+    return 1 if passed is False else 0

@@ -51,7 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     add_robot_option(p)
     add_store_options(p)
     p.add_argument("--list", action="store_true", help="list the installed gaits")
-    p.add_argument("--min-success", type=_fraction, default=DEFAULT_MIN_SUCCESS,
+    p.add_argument("--min-success", type=fraction, default=DEFAULT_MIN_SUCCESS,
                    metavar="FRACTION",
                    help="the least fraction of the robustness report's random robots that must "
                    "walk (no fall or fault, statically: SPEC §6c) at 70 %% of the model's speed "
@@ -63,7 +63,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
-def _fraction(text: str) -> float:
+def fraction(text: str) -> float:
     """``0.7`` or ``70%``: a fraction in [0, 1]."""
     t = text.strip()
     try:

@@ -6,7 +6,11 @@ one long nominal run. A run succeeds when the robot neither falls nor faults (a
 livelock or any safety stop is a fault), walks statically (the static-walking rule of
 SPEC §6c: little flight, the CG over the loaded feet; physics/support.py) and makes at
 least 50 % (or 70 %) of the model's speed; a fall, a fault or a static failure counts
-as zero speed in the quantiles.
+as zero speed in the scored quantiles (``speed_quantiles``, what a search and the report's
+spread use). The speeds as measured, whatever the rule says of the run, are stored beside
+them (``measured_speed_quantiles``, ``measured_ratio_quantiles``: the fraction of the
+model's speed) and shown first: a report made before they were stored has the scored ones
+only.
 """
 
 from __future__ import annotations
@@ -18,11 +22,12 @@ from typing import Any
 
 import numpy as np
 
+from firmware_tools.model.events import event_spec
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.physics.check import PhysicsResult, check_function, physics_settings
 from firmware_tools.physics.perturb import NOMINAL, Perturbation, fixed_set, random_set, tiny_set
-from firmware_tools.runtime.store import motion_sha256
+from firmware_tools.runtime.store import format_speeds, motion_sha256
 
 QUANTILES = (0.1, 0.2, 0.5, 0.9)
 
@@ -141,6 +146,12 @@ class RobustnessReport:
         if res:
             out["speed_quantiles"] = {f"p{int(q * 100)}": float(np.quantile(speeds, q))
                                       for q in QUANTILES}
+            for key, vals in (("measured_speed_quantiles", [r.speed for r in res]),
+                              ("measured_ratio_quantiles", [r.ratio for r in res])):
+                finite = np.array([v for v in vals if math.isfinite(v)])
+                if finite.size:
+                    out[key] = {f"p{int(q * 100)}": float(np.quantile(finite, q))
+                                for q in QUANTILES}
             med = float(np.median(speeds))
             out["spread"] = (float((np.quantile(speeds, 0.9) - np.quantile(speeds, 0.1)) / med)
                              if med > 0 else None)
@@ -168,19 +179,19 @@ class RobustnessReport:
 
     def format(self) -> str:
         d = self.to_dict()
+        unit = event_spec(self.event).speed_unit
         lines = [f"robustness of {self.gait!r} ({self.event}), {self.cycles} cycles per run:"]
         for name in ("fixed", "random", "tiny"):
             if name not in d:
                 continue
             b = d[name]
-            q = b.get("speed_quantiles", {})
             lines.append(
                 f"  {name:6s} {b['runs']:3d} runs: success {b['success_70']:.0%} at 70 % of the "
                 f"model's speed ({b['success_50']:.0%} at 50 %), {b['falls']} falls, "
-                f"{b['faults']} faults; speed p10 {q.get('p10', 0):.3f} p50 "
-                f"{q.get('p50', 0):.3f} p90 {q.get('p90', 0):.3f}"
-                + (f"; spread (p90-p10)/p50 {b['spread']:.0%}" if b.get("spread") is not None
-                   else ""))
+                f"{b['faults']} faults")
+            lines.append("         " + format_speeds(b, unit)
+                         + (f"; spread (p90-p10)/p50 {b['spread']:.0%}"
+                            if b.get("spread") is not None else ""))
             lines.append(f"         static walking: {b['static_failures']} of {b['runs']} runs "
                          f"break the rule (without it, success "
                          f"{b['dynamic_success_70']:.0%} at 70 %); flight median "

@@ -42,7 +42,7 @@ from firmware_tools.io.fileio import (
     read_file_bytes,
 )
 from firmware_tools.io.schema import Reader, describe_value, name_problem
-from firmware_tools.model.events import EVENT_NAMES
+from firmware_tools.model.events import EVENT_NAMES, event_spec
 from firmware_tools.model.gait import GaitTable, gait_from_dict
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import check_calibration
@@ -138,6 +138,37 @@ def robustness_hint(where: str | Path) -> str:
     return f"`firmware-tools robustness {where} --write`"
 
 
+def _quantiles(q: Any) -> dict[str, float] | None:
+    """A stored quantile mapping with p10 / p50 / p90 numbers, or None."""
+    if isinstance(q, dict) and all(isinstance(q.get(k), int | float)
+                                   and not isinstance(q.get(k), bool)
+                                   for k in ("p10", "p50", "p90")):
+        return q
+    return None
+
+
+def format_speeds(block: dict[str, Any], unit: str) -> str:
+    """A report block's speeds as shown: as measured (and as a fraction of the model's),
+    then as scored, where the rule's failures count zero (never only the zeroed ones: a
+    gait that walks at the model's speed but breaks the static rule shows both). A block
+    stored before the measured speeds were kept shows the scored ones, saying so."""
+    m = _quantiles(block.get("measured_speed_quantiles"))
+    r = _quantiles(block.get("measured_ratio_quantiles"))
+    s = _quantiles(block.get("speed_quantiles"))
+    parts = []
+    if m is not None:
+        parts.append(f"speed as measured p10 {m['p10']:.3f} p50 {m['p50']:.3f} p90 "
+                     f"{m['p90']:.3f} {unit}"
+                     + (f" ({r['p10']:.0%}-{r['p90']:.0%} of the model's)" if r else ""))
+    if s is not None:
+        parts.append(f"scored (a fall, a fault or a static failure counts 0) p10 "
+                     f"{s['p10']:.3f} p50 {s['p50']:.3f} p90 {s['p90']:.3f} {unit}")
+        if m is None:
+            parts.append("no measured speeds in this report (made before they were "
+                         "stored): make it again to see them")
+    return "; ".join(parts) or "speed: not measured"
+
+
 @dataclass(frozen=True)
 class Robustness:
     """What a gait's stored robustness report says, as ``upload`` reads it."""
@@ -154,10 +185,16 @@ def stored_robustness(gait: GaitTable) -> Robustness | None:
     Raises :class:`UploadRefused` when the report is damaged, has no random set, or was
     made for other waypoints (its ``motion_sha256``): a figure that is not this gait's
     must not let it through."""
-    where = str(gait.source) if gait.source else gait.name
     rep = (gait.evaluation or {}).get("robustness")
     if rep is None:
         return None
+    return read_robustness(rep, gait)
+
+
+def read_robustness(rep: Any, gait: GaitTable) -> Robustness:
+    """A robustness report (``RobustnessReport.to_dict()``, stored or just made) as the
+    gate reads it, checked as :func:`stored_robustness` says."""
+    where = str(gait.source) if gait.source else gait.name
     again = robustness_hint(where)
     field = "evaluation.robustness"
     if not isinstance(rep, dict):
@@ -205,10 +242,9 @@ def stored_robustness(gait: GaitTable) -> Robustness | None:
                             "upload --force)")
     parts = [f"random {runs} robots: success {s70:.0%} at 70 % of the model's speed "
              f"({s50:.0%} at 50 %), {static} static-walking failures"]
-    q = rnd.get("speed_quantiles")
-    if isinstance(q, dict) and all(isinstance(q.get(k), int | float) for k in ("p10", "p50",
-                                                                              "p90")):
-        parts.append(f"speed p10 {q['p10']:.3f} p50 {q['p50']:.3f} p90 {q['p90']:.3f} m/s")
+    if _quantiles(rnd.get("speed_quantiles")) or _quantiles(rnd.get(
+            "measured_speed_quantiles")):
+        parts.append(format_speeds(rnd, event_spec(gait.event).speed_unit))
     fixed = rep.get("fixed")
     if isinstance(fixed, dict) and isinstance(fixed.get("success_70"), int | float):
         parts.append(f"fixed set {fixed['success_70']:.0%}")
@@ -241,6 +277,38 @@ def check_robustness(gait: GaitTable, min_success: float) -> Robustness:
             f"model's speed, below the threshold {min_success:.0%} (--min-success); improve "
             "it (optimise --fitness robust) or upload --force")
     return rob
+
+
+def gate_verdict(rep: Any, gait: GaitTable, min_success: float) -> tuple[bool | None, str]:
+    """Upload's gate on a robustness report, as one verdict line: ``(True, "verdict: PASS
+    …")`` when at least ``min_success`` of its random robots walk (no fall or fault,
+    statically by the robot's rule, at >= 70 % of the model's speed), ``False`` (FAIL)
+    below it or when the gate cannot read it, ``None`` (NOT JUDGED) for a report with no
+    random set (``robustness --random 0``). The line shows the speeds as measured beside
+    the rule's count of static failures."""
+    rnd = rep.get("random") if isinstance(rep, dict) else None
+    if not isinstance(rnd, dict) or not rnd.get("runs"):
+        return None, ("verdict: NOT JUDGED (exit 0): no random robots (--random 0), and "
+                      "upload's gate judges the random set")
+    try:
+        rob = read_robustness(rep, gait)
+    except UploadRefused as exc:
+        return False, f"verdict: FAIL (exit 1): upload's gate cannot read it: {exc}"
+    passed = rob.success >= min_success
+    static = rnd.get("static_failures")
+    m = _quantiles(rnd.get("measured_speed_quantiles"))
+    r = _quantiles(rnd.get("measured_ratio_quantiles"))
+    measured = ""
+    if m is not None:
+        measured = (f"; as measured the median robot walks at {m['p50']:.3f} "
+                    f"{event_spec(gait.event).speed_unit}"
+                    + (f" ({r['p50']:.0%} of the model's)" if r is not None else ""))
+    return passed, (
+        f"verdict: {'PASS (exit 0)' if passed else 'FAIL (exit 1)'}: upload's gate: "
+        f"success {rob.success:.0%} of {rob.runs} random robots (no fall or fault, static "
+        f"walking, >= 70 % of the model's speed), {'at least' if passed else 'below'} "
+        f"--min-success {min_success:.0%}; {static} of {rob.runs} break the static-walking "
+        f"rule{measured}")
 
 
 def upload(path: str | Path, robot: RobotDescription, calibration: Calibration,
