@@ -122,7 +122,9 @@ def test_cli_calibration_matches_the_hidden_truth_and_keeps_a_backup(tmp_path, r
     before = out.read_text()
     res = cli("calibrate", "--bus", "virtual", "--emulator-truth", str(truth), "--verify",
               str(out))
-    assert res.returncode == 0 and "ok: largest foot residual" in res.stdout
+    assert res.returncode == 0
+    assert res.stdout.splitlines()[-1].startswith("verdict: PASS (exit 0): largest foot "
+                                                  "residual ")
     assert out.read_text() == before
     # only some legs: the others come from the existing file
     res = cli(*args, "--legs", "FL,RR")

@@ -250,3 +250,33 @@ def test_robustness_cli_exits_by_its_verdict(capsys):
     assert main(["robustness", "trot-sprint", "--cycles", "1", "--random", "1", "--tiny", "0",
                  "--long", "0", "--workers", "1", "--min-success", "0"]) == 0
     assert capsys.readouterr().out.splitlines()[-1].startswith("verdict: PASS (exit 0)")
+
+
+# ------------------------------------------------------------------- calibrate
+
+def test_calibrate_verdict_follows_the_residual_tolerance(tmp_path, robot, capsys):
+    """On the emulated robot (its operator places each foot within --placement-noise):
+    within --residual-tol a PASS, exit 0, the file written; the same placement against a
+    tolerance it breaks a FAIL, exit 1, nothing written; --verify judges the same way."""
+    from firmware_tools.calibration.file import random_mounting
+    from firmware_tools.cli import main
+
+    truth = tmp_path / "T.yaml"
+    random_mounting(np.random.default_rng(11), robot).save(truth)
+    out = tmp_path / "C.yaml"
+    base = ["calibrate", "--bus", "virtual", "--emulator-truth", str(truth), "--samples", "2"]
+    assert main([*base, "--out", str(out)]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("verdict: PASS (exit 0): largest foot residual ")
+    assert "within --residual-tol 3.0 mm; smallest sign margin " in last and out.exists()
+    strict = tmp_path / "S.yaml"
+    assert main([*base, "--out", str(strict), "--placement-noise", "5",
+                 "--residual-tol", "0.5"]) == 1
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("verdict: FAIL (exit 1): ") and "exceeds 0.5 mm" in last
+    assert last.endswith("; nothing written") and not strict.exists()
+    assert main([*base, "--verify", str(out), "--placement-noise", "5",
+                 "--residual-tol", "0.5"]) == 1
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("verdict: FAIL (exit 1): largest foot residual ")
+    assert "above --residual-tol 0.5 mm" in last

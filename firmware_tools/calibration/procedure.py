@@ -235,6 +235,29 @@ def verify(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operator,
     return out
 
 
+def calibration_verdict(results: list[LegResult], settings: CalibrationSettings,
+                        verified: bool = False) -> tuple[bool, str]:
+    """The FK round trip's verdict as one line: ``(passed, "verdict: PASS (exit 0): …")``.
+    It passes when every foot residual at the jig's marks is within ``residual_tol``; a
+    new calibration also states its smallest sign margin against ``sign_margin`` (the
+    procedure refuses a leg that breaks either bound before it gets here)."""
+    worst, where = -1.0, ""
+    for r in results:
+        k = int(np.argmax(r.foot_residual))
+        if float(r.foot_residual[k]) > worst:
+            worst, where = float(r.foot_residual[k]), f"{LEGS[r.leg]} mark {k}"
+    passed = worst <= settings.residual_tol
+    text = (f"largest foot residual {worst * 1000:.2f} mm ({where}), "
+            f"{'within' if passed else 'above'} --residual-tol "
+            f"{settings.residual_tol * 1000:.1f} mm")
+    if not verified:
+        margin, at = min((float(r.sign_margin[j]), f"{LEGS[r.leg]} {JOINTS[j]}")
+                         for r in results for j in range(3))
+        text += (f"; smallest sign margin {margin * 1000:.1f} mm ({at}), at least "
+                 f"{settings.sign_margin * 1000:.0f} mm")
+    return passed, f"verdict: {'PASS (exit 0)' if passed else 'FAIL (exit 1)'}: {text}"
+
+
 def format_table(results: list[LegResult]) -> str:
     """Per joint: offset, sign, and the residual at each mark (mrad), then the foot (mm)."""
     if not results:

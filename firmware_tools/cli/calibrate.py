@@ -13,8 +13,10 @@ from firmware_tools import LEGS
 from firmware_tools.calibration.file import default_calibration_path, load_calibration
 from firmware_tools.calibration.jig import load_jig
 from firmware_tools.calibration.procedure import (
+    CalibrationRefused,
     CalibrationSettings,
     calibrate,
+    calibration_verdict,
     format_table,
     verify,
 )
@@ -163,16 +165,17 @@ def run(args: argparse.Namespace) -> int:
             results = verify(s.bus, robot, jig, operator, legs, checked, settings)
             print(f"verify {args.verify} with jig {jig.name!r}:")
             print(format_table(results))
-            worst = max(float(r.foot_residual.max()) for r in results)
-            if worst > settings.residual_tol:
-                print(f"FAILED: largest foot residual {worst * 1000:.2f} mm > "
-                      f"{settings.residual_tol * 1000:.1f} mm")
-                return 1
-            print(f"ok: largest foot residual {worst * 1000:.2f} mm")
-            return 0
-        result = calibrate(s.bus, robot, jig, operator, legs, settings, previous)
+            passed, verdict = calibration_verdict(results, settings, verified=True)
+            print(verdict)
+            return 0 if passed else 1
+        try:
+            result = calibrate(s.bus, robot, jig, operator, legs, settings, previous)
+        except CalibrationRefused as exc:  # measured, and refused: the verdict, not a typo
+            print(f"verdict: FAIL (exit 1): {exc}; nothing written")
+            return 1
     saved = result.calibration.save(out)
     print(format_table(result.legs))
     backup = saved.with_name(saved.name + ".bak")
     print(f"wrote {saved}" + (f" (previous kept as {backup})" if backup.exists() else ""))
+    print(calibration_verdict(result.legs, settings)[1])
     return 0
