@@ -36,6 +36,11 @@ class CalibrationRefused(UserError):
     """The measurements do not support a calibration; says what to do."""
 
 
+class ResidualTooLarge(CalibrationRefused):
+    """A leg whose best fit leaves a foot residual above ``residual_tol``: the round trip's
+    verdict (``calibrate`` exits 1 on it), not a mistake in a file."""
+
+
 class Operator(Protocol):
     """Whoever places the limp legs: a person at a terminal, or the emulated operator."""
 
@@ -147,7 +152,7 @@ def solve_signs(robot: RobotDescription, leg: int, marks: np.ndarray, raw: np.nd
                 f"|{JOINTS[j]}| is larger")
     if worst[best] > settings.residual_tol:
         k = int(np.argmax(foot_err[best]))
-        raise CalibrationRefused(
+        raise ResidualTooLarge(
             f"{name}: best residual {worst[best] * 1000:.1f} mm at mark {k} exceeds "
             f"{settings.residual_tol * 1000:.1f} mm: check the zero pose and that the foot "
             "sits on the mark")

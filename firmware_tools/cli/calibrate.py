@@ -13,8 +13,8 @@ from firmware_tools import LEGS
 from firmware_tools.calibration.file import default_calibration_path, load_calibration
 from firmware_tools.calibration.jig import load_jig
 from firmware_tools.calibration.procedure import (
-    CalibrationRefused,
     CalibrationSettings,
+    ResidualTooLarge,
     calibrate,
     calibration_verdict,
     format_table,
@@ -170,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
             return 0 if passed else 1
         try:
             result = calibrate(s.bus, robot, jig, operator, legs, settings, previous)
-        except CalibrationRefused as exc:  # measured, and refused: the verdict, not a typo
+        except ResidualTooLarge as exc:  # measured, and refused: the verdict, not a typo
             print(f"verdict: FAIL (exit 1): {exc}; nothing written")
             return 1
     saved = result.calibration.save(out)
