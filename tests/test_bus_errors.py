@@ -9,6 +9,7 @@ No hardware: ``can.Bus`` is replaced by the injected failure; nothing binds a so
 from __future__ import annotations
 
 import errno
+import sys
 from pathlib import Path
 
 import can
@@ -33,6 +34,15 @@ def cal(tmp_path, robot) -> Path:
 
 
 @pytest.fixture(autouse=True)
+def _a_gait_that_passes_the_gate(monkeypatch, tmp_path, robot):
+    """`run FILE` applies upload's robustness gate: the runs here play a gait whose stored
+    report passes it (tests/test_upload.py's), so nothing but the bus is said."""
+    from tests.test_upload import with_report
+
+    monkeypatch.setattr(sys.modules[__name__], "GAIT", str(with_report(tmp_path, robot)))
+
+
+@pytest.fixture(autouse=True)
 def _calibrate_without_a_terminal(monkeypatch):
     """`calibrate` on a real bus asks for a terminal before opening it; the tests have none."""
     import firmware_tools.cli.calibrate as calibrate_cli
@@ -44,8 +54,8 @@ def commands(cal: Path) -> dict[str, list[str]]:
     return {
         "servos": ["servos", "--interface", "socketcan"],
         "run": ["run", GAIT, "--calibration", str(cal), "--cycles", "1", "--interface",
-                "socketcan"],
-        "calibrate": ["calibrate", "--verify", str(cal), "--interface", "socketcan"],
+                "socketcan", "--yes"],
+        "calibrate": ["calibrate", "--verify", str(cal), "--interface", "socketcan", "--yes"],
     }
 
 
@@ -117,8 +127,8 @@ def test_no_interface_configured_says_how_to_choose_one(monkeypatch, capsys, cal
     for var in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG"):
         monkeypatch.delenv(var, raising=False)
     monkeypatch.setattr(util, "CONFIG_FILES", [])  # the user's own config files unread
-    for argv in (["servos"], ["calibrate", "--verify", str(cal)],
-                 ["run", GAIT, "--calibration", str(cal), "--cycles", "1"]):
+    for argv in (["servos"], ["calibrate", "--verify", str(cal), "--yes"],
+                 ["run", GAIT, "--calibration", str(cal), "--cycles", "1", "--yes"]):
         line = one_line(capsys, argv, EXIT_USER_ERROR)
         assert "no python-can interface chosen: give --interface (socketcan (Linux)" in line
         assert "'interface:' under servos.channels.can0" in line and "$CAN_INTERFACE" in line
@@ -127,7 +137,7 @@ def test_no_interface_configured_says_how_to_choose_one(monkeypatch, capsys, cal
 def test_an_unknown_interface_name_lists_the_known_ones(capsys, cal):
     """python-can's own refusal (not injected): `--interface nosuch`."""
     for argv in (["servos", "--interface", "nosuch"],
-                 ["run", GAIT, "--calibration", str(cal), "--interface", "nosuch"]):
+                 ["run", GAIT, "--calibration", str(cal), "--interface", "nosuch", "--yes"]):
         line = one_line(capsys, argv, EXIT_USER_ERROR)
         assert "python-can has no interface 'nosuch': use one of socketcan (Linux), slcan" in line
 

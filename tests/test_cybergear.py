@@ -616,7 +616,7 @@ def test_mixed_robot_servos_calibration_and_run_through_the_cli(tmp_path):
 
     res = _cli("run", str(packaged("trot-sprint.yaml")), "--robot", str(MIXED_PATH), "--bus",
                "virtual", "--emulator-truth", str(truth), "--calibration", str(cal),
-               "--cycles", "1", "--can-log", str(tmp_path / "run.log"), cwd=tmp_path)
+               "--cycles", "1", "--force", "--can-log", str(tmp_path / "run.log"), cwd=tmp_path)
     assert res.returncode == EXIT_OK, res.stdout + res.stderr
     assert "controlled stop (completed 1 cycles)" in res.stdout
     seen = _decode_trace_per_channel(tmp_path / "run.log")

@@ -132,7 +132,7 @@ def test_calibrate_eof_at_the_prompt_leaves_the_servos_limp(tmp_path, monkeypatc
     at_prompt = []
     stdin = FakeStdin(tty=True, on_readline=lambda: at_prompt.extend(fake_bus.calls))
     monkeypatch.setattr(sys, "stdin", stdin)
-    assert main(["calibrate", "--out", str(out)]) == 2
+    assert main(["calibrate", "--out", str(out), "--yes"]) == 2  # armed: on to the operator
     line = one_line_error(capsys.readouterr().err, "end of input", "limp")
     assert line.startswith("firmware-tools calibrate: error:")
     assert stdin.prompts == 1

@@ -234,7 +234,7 @@ def run_cli(case: Case, tmp: Path) -> Result:
     random_mounting(np.random.default_rng(7), robot).save(cal)  # = --emulator-seed 7
     cmd = [sys.executable, "-m", "firmware_tools", "run", str(GAITS / "trot-sprint.yaml"),
            "--bus", "virtual", "--emulator-seed", "7", "--calibration", str(cal),
-           "--duration", "30", "--can-log", str(tmp / "trace.log"), "--log",
+           "--duration", "30", "--force", "--can-log", str(tmp / "trace.log"), "--log",
            str(tmp / "run.rrd")]
     p = subprocess.Popen(cmd, cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})

@@ -87,8 +87,11 @@ def test_simulate_and_physics_log_over_the_gait(rig, capsys):
     refused(capsys, ["simulate", g, "--log", tmp], "is a directory", g)
 
 
-def test_run_outputs(rig, capsys):
-    tmp, g, cal = rig
+def test_run_outputs(rig, capsys, robot):
+    from tests.test_upload import with_report
+
+    tmp, _, cal = rig
+    g = with_report(tmp, robot, name="g")  # passes upload's gate: `run FILE` applies it
     base = ["run", g, "--bus", "virtual", "--calibration", cal, "--cycles", "1"]
     refused(capsys, [*base, "--log", g], "is also the input GAIT", g)
     refused(capsys, [*base, "--log", tmp / "f", "--can-log", tmp / "f"],

@@ -121,6 +121,18 @@ def generated(kind: str, tmp: Path) -> dict[str, Path]:
     return out
 
 
+def gated(tmp) -> str:
+    """A gait file that passes upload's robustness gate, so `run FILE` gets to the file
+    under test (tests/test_upload.py's hand-made report); written once per folder."""
+    from firmware_tools.model.robot import load_robot
+    from tests.test_upload import with_report
+
+    path = Path(tmp) / "rob.yaml"
+    if not path.exists():
+        with_report(Path(tmp), load_robot(None))
+    return str(path)
+
+
 def commands(kind: str, f: Path, tmp: Path, cal: Path) -> list[list[str]]:
     """Every command that reads a file of this kind, with ``f`` in that place."""
     o = str(tmp / "out")
@@ -137,7 +149,7 @@ def commands(kind: str, f: Path, tmp: Path, cal: Path) -> list[list[str]]:
                 ["upload", str(f), "--calibration", str(cal), "--store", store],
                 ["export", str(f), "--out", o + ".h"],
                 ["run", str(f), *virtual, "--calibration", str(cal), "--store", store,
-                 "--cycles", "1"]]
+                 "--cycles", "1", "--force"]]
     if kind == "robot":
         r = ["--robot", str(f)]
         return [["robot", *r], ["evaluate", "trot-sprint", *r],
@@ -153,12 +165,12 @@ def commands(kind: str, f: Path, tmp: Path, cal: Path) -> list[list[str]]:
                 ["servos", *virtual, *r],
                 ["upload", g, "--calibration", str(cal), "--store", store, *r],
                 ["upload", "--list", "--store", store, *r],
-                ["run", g, *virtual, "--calibration", str(cal), "--cycles", "1", *r]]
+                ["run", g, *virtual, "--calibration", str(cal), "--cycles", "1", "--force", *r]]
     if kind == "calibration":
         return [["upload", g, "--calibration", str(f), "--store", store],
-                ["run", g, *virtual, "--calibration", str(f), "--cycles", "1"],
-                ["run", g, "--bus", "virtual", "--emulator-truth", str(f), "--calibration",
-                 str(cal), "--cycles", "1"],
+                ["run", g, *virtual, "--calibration", str(f), "--cycles", "1", "--force"],
+                ["run", gated(tmp), "--bus", "virtual", "--emulator-truth", str(f),
+                 "--calibration", str(cal), "--cycles", "1"],
                 ["calibrate", *virtual, "--verify", str(f)],
                 ["export", g, "--out", o + ".h", "--calibration", str(f)],
                 ["calibrate", "--bus", "virtual", "--emulator-truth", str(f), "--out",

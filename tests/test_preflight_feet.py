@@ -198,7 +198,7 @@ def test_run_on_the_emulated_robot_refuses_another_mounting_with_no_motor_mode_f
         return subprocess.run(
             [sys.executable, "-m", "firmware_tools", "run", str(GAITS / "trot-sprint.yaml"),
              "--bus", "virtual", "--emulator-truth", str(tmp_path / "truth.yaml"),
-             "--calibration", str(tmp_path / cal), "--cycles", "1", "--can-log",
+             "--calibration", str(tmp_path / cal), "--cycles", "1", "--force", "--can-log",
              str(tmp_path / log)], capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
 
     res = run("bad.yaml", "bad.log")

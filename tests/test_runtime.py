@@ -646,7 +646,8 @@ def start_run(d, cal, *extra):
     signal handlers are in place then)."""
     cmd = [sys.executable, "-m", "firmware_tools", "run", str(GAITS / "trot-sprint.yaml"), "--bus",
            "virtual", "--emulator-seed", "7", "--calibration", str(cal), "--duration", "60",
-           "--rate", "100", "--can-log", str(d / "trace.log"), "--log", str(d / "run.rrd"),
+           "--rate", "100", "--force", "--can-log", str(d / "trace.log"), "--log",
+           str(d / "run.rrd"),
            *extra]
     p = subprocess.Popen(cmd, cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})

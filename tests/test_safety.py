@@ -212,7 +212,7 @@ def test_a_closed_stdout_keeps_the_exit_code(tmp_path, robot):
     Calibration(off, truth.sign, truth.robot).save(bad)
     p = subprocess.Popen([sys.executable, "-m", "firmware_tools", "run",
                           str(GAITS / "trot-sprint.yaml"), "--bus", "virtual", "--emulator-seed",
-                          "7", "--calibration", str(bad), "--cycles", "1"],
+                          "7", "--calibration", str(bad), "--cycles", "1", "--force"],
                          cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     p.stdout.close()  # the reader went away before anything was printed
     err = p.stderr.read()

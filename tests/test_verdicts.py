@@ -280,3 +280,209 @@ def test_calibrate_verdict_follows_the_residual_tolerance(tmp_path, robot, capsy
     last = capsys.readouterr().out.splitlines()[-1]
     assert last.startswith("verdict: FAIL (exit 1): largest foot residual ")
     assert "above --residual-tol 0.5 mm" in last
+
+
+# ---------------------------------------------------------------------- arming
+
+class Stdin:
+    """stdin as a test wants it: a terminal or not (the answers come from ``input``)."""
+
+    def __init__(self, tty: bool) -> None:
+        self.tty = tty
+
+    def isatty(self) -> bool:
+        return self.tty
+
+
+@pytest.fixture
+def opened(monkeypatch):
+    """The bus is never opened: each command's ``open_bus`` records that it would have been
+    (the command got past its arming) and stops there, in one line."""
+    import contextlib
+
+    from firmware_tools.io.errors import UserError
+
+    calls = []
+
+    @contextlib.contextmanager
+    def fake(args, robot, *a, **k):
+        calls.append(args.bus)
+        raise UserError("the test stops here: the bus would open now")
+        yield  # pragma: no cover
+
+    for mod in ("run", "servos", "calibrate"):
+        monkeypatch.setattr(f"firmware_tools.cli.{mod}.open_bus", fake)
+    return calls
+
+
+def answer(monkeypatch, tty: bool, text: str | None = None) -> list[str]:
+    import builtins
+    import sys
+
+    prompts = []
+
+    def fake_input(prompt=""):
+        prompts.append(prompt)
+        if text is None:
+            raise EOFError
+        return text
+
+    monkeypatch.setattr(sys, "stdin", Stdin(tty))
+    monkeypatch.setattr(builtins, "input", fake_input)
+    return prompts
+
+
+REAL = ["--bus", "can", "--interface", "virtual", "--channel", "can0=ft-nobody"]
+
+
+@pytest.fixture
+def arming(tmp_path, robot):
+    """A gait that passes upload's gate, a calibration, and the three commands on a real
+    bus (python-can's virtual interface stands for the adapter; nothing is opened)."""
+    from firmware_tools.calibration.file import random_mounting
+    from tests.test_upload import with_report
+
+    cal = tmp_path / "C.yaml"
+    random_mounting(np.random.default_rng(3), robot).save(cal)
+    gait = with_report(tmp_path, robot)
+    return {
+        "run": ["run", str(gait), "--calibration", str(cal), "--cycles", "2", *REAL],
+        "jog": ["servos", "jog", "FL.q2", "--by", "0.05", "--calibration", str(cal), *REAL],
+        "calibrate": ["calibrate", "--out", str(tmp_path / "new.yaml"), *REAL],
+    }
+
+
+SHOWN = {"run": ["about to move the robot on a real bus: gait 'rob' (rotation, a gait file: ",
+                 "at 200 Hz for 2 cycles", "calibration ", "C.yaml", "robustness (20 cycles "
+                 "per run): random 8 robots: success 75%"],
+         "jog": ["about to move FL q2 (id 2 on can0) on a real bus: by +0.05 rad (model "
+                 "angle) at 0.3 rad/s", "then released", "C.yaml", "200 Hz"],
+         "calibrate": ["about to calibrate legs FL,FR,RL,RR, writing ", "new.yaml",
+                       "every servo is set limp"]}
+WHO = {"run": "run", "jog": "servos jog", "calibrate": "calibrate"}
+
+
+@pytest.mark.parametrize("command", ["run", "jog", "calibrate"])
+def test_a_real_bus_asks_before_anything_moves(monkeypatch, capsys, arming, opened, command):
+    from firmware_tools.cli import main
+
+    prompts = answer(monkeypatch, tty=True, text="no")
+    assert main(arming[command]) == 2
+    out, err = capsys.readouterr()
+    assert not opened and len(prompts) == 1 and prompts[0].startswith("Type yes to ")
+    for words in SHOWN[command]:
+        assert words in out, (words, out)
+    assert err.strip().splitlines()[-1].startswith(f"{WHO[command]}: not armed: nothing moved")
+    answer(monkeypatch, tty=True, text="yes")
+    assert main(arming[command]) == 2 and opened == ["can"]  # on to the bus
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("command", ["run", "jog"])
+def test_a_real_bus_with_no_terminal_refuses_in_one_line(monkeypatch, capsys, arming, opened,
+                                                         command):
+    from firmware_tools.cli import main
+
+    prompts = answer(monkeypatch, tty=False)
+    assert main(arming[command]) == 2
+    out, err = capsys.readouterr()
+    assert not opened and not prompts and out == ""
+    (line,) = err.strip().splitlines()
+    assert line == (f"firmware-tools {arming[command][0]}: error: {WHO[command]}: no terminal "
+                    "to confirm on: nothing moved; add --yes to go on without asking")
+
+
+def test_calibrate_with_no_terminal_refuses_as_before(monkeypatch, capsys, arming, opened):
+    """calibrate needs a person at the terminal to place the legs, --yes or not."""
+    from firmware_tools.cli import main
+
+    answer(monkeypatch, tty=False)
+    assert main([*arming["calibrate"], "--yes"]) == 2
+    assert "calibration needs an operator at a terminal" in capsys.readouterr().err
+    assert not opened
+
+
+@pytest.mark.parametrize("command", ["run", "jog", "calibrate"])
+def test_yes_goes_on_without_asking_and_still_shows_what_moves(monkeypatch, capsys, arming,
+                                                              opened, command):
+    from firmware_tools.cli import main
+
+    prompts = answer(monkeypatch, tty=command == "calibrate")
+    assert main([*arming[command], "--yes"]) == 2 and opened == ["can"] and not prompts
+    out = capsys.readouterr().out
+    assert SHOWN[command][0] in out
+
+
+@pytest.mark.parametrize("command", ["run", "jog", "calibrate"])
+def test_the_virtual_bus_never_asks(monkeypatch, capsys, arming, opened, command):
+    from firmware_tools.cli import main
+
+    prompts = answer(monkeypatch, tty=False)
+    argv = [a for a in arming[command] if a not in REAL] + ["--bus", "virtual"]
+    assert main(argv) == 2 and opened == ["virtual"] and not prompts
+    assert "about to" not in capsys.readouterr().out
+
+
+# ------------------------------------------------------------- run FILE's gate
+
+def test_run_file_applies_uploads_gate(monkeypatch, capsys, tmp_path, robot, arming, opened):
+    """A gait file is held to upload's gate: one that passes goes on, one whose report is
+    below the threshold or that has none is refused in one line naming run --force, and
+    --force plays it with a warning."""
+    from firmware_tools.cli import main
+    from tests.conftest import GAITS
+    from tests.test_upload import with_report
+
+    answer(monkeypatch, tty=False)
+    cal = arming["run"][arming["run"].index("--calibration") + 1]
+    base = ["--calibration", cal, "--cycles", "1", "--bus", "virtual"]
+    assert main(["run", arming["run"][1], *base]) == 2 and opened == ["virtual"]  # passes
+    capsys.readouterr()
+    low = with_report(tmp_path, robot, success=0.5, name="low")
+    bare = GAITS / "trot-sprint.yaml"
+    for path, words in ((low, "success 50% of 8 random robots at 70 % of the model's speed, "
+                               "below the threshold 70% (--min-success); improve it (optimise "
+                               "--fitness robust) or run --force"),
+                        (bare, "no robustness report (evaluation.robustness)")):
+        assert main(["run", str(path), *base]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert words in line and "run --force" in line and len(opened) == 1
+    assert main(["run", str(low), *base, "--force"]) == 2 and len(opened) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("warning: running with --force: robustness (20 cycles per run): ")
+    assert "below the threshold 70%" in err[0]
+
+
+def test_force_is_for_a_file(tmp_path, robot, capsys, arming):
+    from firmware_tools.cli import main
+
+    cal = arming["run"][arming["run"].index("--calibration") + 1]
+    store = tmp_path / "store"
+    assert main(["upload", arming["run"][1], "--calibration", cal, "--store", str(store)]) == 0
+    capsys.readouterr()
+    assert main(["run", "rob", "--store", str(store), "--calibration", cal, "--bus",
+                 "virtual", "--force"]) == 2
+    assert "--force is for a gait file: 'rob' is installed" in capsys.readouterr().err
+
+
+def test_a_gated_file_runs_on_the_emulated_robot_and_exits_by_its_verdict(tmp_path, robot):
+    """The whole path on the threaded emulator: its exit code is the one its verdict line
+    says (the emulator's figures depend on the host's load, the agreement does not)."""
+    import re
+    import subprocess
+    import sys
+
+    from firmware_tools.calibration.file import random_mounting
+    from tests.conftest import REPO_ROOT
+    from tests.test_upload import with_report
+
+    cal = tmp_path / "cal.yaml"
+    random_mounting(np.random.default_rng(7), robot).save(cal)  # = --emulator-seed 7's truth
+    res = subprocess.run([sys.executable, "-m", "firmware_tools", "run",
+                          str(with_report(tmp_path, robot)), "--bus", "virtual",
+                          "--emulator-seed", "7", "--calibration", str(cal), "--cycles", "1"],
+                         capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+    last = res.stdout.strip().splitlines()[-1]
+    m = re.match(r"verdict: [A-Z ]+ \(exit (\d)\)", last)
+    assert m and int(m.group(1)) == res.returncode, res.stdout + res.stderr
+    assert "controlled stop (completed 1 cycles)" in res.stdout or res.returncode

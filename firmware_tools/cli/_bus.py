@@ -50,6 +50,26 @@ def add_bus_options(p: argparse.ArgumentParser) -> None:
                    help="virtual bus: seed of a random hidden mounting (default 1)")
 
 
+def real_bus(args: argparse.Namespace) -> bool:
+    """Whether the command drives a real robot: anything but ``--bus virtual`` (the
+    emulated robot in this process). ``run``, ``calibrate`` and ``servos jog`` ask for a
+    typed ``yes`` there (:mod:`firmware_tools.cli._confirm`)."""
+    return args.bus != "virtual"
+
+
+def describe_bus(args: argparse.Namespace) -> str:
+    """The bus as the arming shows it: the interface and any channel overrides."""
+    chans = f", channels {' '.join(args.channel)}" if args.channel else ""
+    return (f"bus can, interface {args.interface or 'from the robot description / python-can'}"
+            f"{chans}")
+
+
+def add_yes_option(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--yes", action="store_true",
+                   help=f"on a real bus, {what} without the typed `yes` (needed when stdin is "
+                   "not a terminal); --bus virtual never asks")
+
+
 def _seed(text: str) -> int:
     """A random seed as numpy takes it: an integer >= 0 (argparse reports anything else)."""
     value = int(text)

@@ -21,7 +21,14 @@ from firmware_tools.calibration.procedure import (
     verify,
 )
 from firmware_tools.cli import add_robot_option, command_parser
-from firmware_tools.cli._bus import add_bus_options, open_bus
+from firmware_tools.cli._bus import (
+    add_bus_options,
+    add_yes_option,
+    describe_bus,
+    open_bus,
+    real_bus,
+)
+from firmware_tools.cli._confirm import confirm, stdin_is_terminal
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
 from firmware_tools.model.robot import RobotDescription, load_robot
@@ -33,7 +40,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Servos limp; the operator puts the legs in the zero-pose jig (offsets), "
         "then each foot on the jig's marks (signs). Writes the calibration atomically, keeping "
         "the previous file as .bak. With --verify, only the round trip against an existing "
-        "calibration, writing nothing.")
+        "calibration, writing nothing. On a real bus (not --bus virtual) it shows what it will "
+        "do and asks for a typed `yes` first (--yes skips it). Ends with a verdict line: the "
+        "largest foot residual against --residual-tol, exit 1 above it (nothing written).")
     add_robot_option(p)
     add_bus_options(p)
     p.add_argument("--jig", metavar="FILE",
@@ -47,6 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=10, help="readings per pose (10)")
     p.add_argument("--residual-tol", type=float, default=3.0, metavar="MM",
                    help="largest foot residual accepted, mm (3)")
+    add_yes_option(p, "calibrate")
     return p
 
 
@@ -72,12 +82,7 @@ def require_terminal(stream: object | None = None) -> None:
     Checked before the bus is opened, so nothing moves and nothing is written: with stdin
     a pipe, a file or /dev/null, every prompt would end in an EOF.
     """
-    stream = sys.stdin if stream is None else stream
-    try:
-        tty = stream is not None and bool(stream.isatty())
-    except (AttributeError, ValueError, OSError):  # closed or no stdin at all
-        tty = False
-    if not tty:
+    if not stdin_is_terminal(stream):
         raise UserError(NO_TERMINAL)
 
 
@@ -139,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
                    "--can-log": args.can_log},
                   {"--verify": args.verify, "--emulator-truth": args.emulator_truth,
                    "--jig": jig.source, "--robot": robot.source})
-    if args.bus != "virtual":
+    if real_bus(args):
         require_terminal()  # before the bus opens: nothing moves, nothing is written
     previous = None
     if checked is None and len(legs) < 4:
@@ -147,6 +152,17 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--legs {args.legs}: no calibration at {out} to take the other "
                             "legs from; calibrate all legs first")
         previous = load_calibration(out, robot)
+    if real_bus(args):
+        names = ",".join(LEGS[i] for i in legs)
+        doing = (f"verify {args.verify} on legs {names} (nothing written)" if checked is not None
+                 else f"calibrate legs {names}, writing {out}")
+        lines = [f"about to {doing} on a real bus: every servo is set limp (torque off) and "
+                 "you place the legs by hand",
+                 f"  robot {robot.name!r} ({robot.source}), jig {jig.name!r}, "
+                 f"{describe_bus(args)}"]
+        if not confirm("calibrate", lines, args.yes, prompt="Type yes to start: "):
+            print("calibrate: not armed: nothing moved, nothing written", file=sys.stderr)
+            return 2
     with open_bus(args, robot) as s:
         ping = read_answering(s.bus)  # a frame lost under load is not a dead servo
         if ping.missing:

@@ -7,19 +7,39 @@ import os
 import signal
 import sys
 
+from firmware_tools.calibration.file import Calibration
 from firmware_tools.cli import add_robot_option, command_parser
-from firmware_tools.cli._bus import add_bus_options, open_bus
-from firmware_tools.cli.upload import add_store_options, load_current_calibration, store_path
+from firmware_tools.cli._bus import (
+    add_bus_options,
+    add_yes_option,
+    describe_bus,
+    open_bus,
+    real_bus,
+)
+from firmware_tools.cli._confirm import confirm
+from firmware_tools.cli.upload import (
+    add_store_options,
+    load_current_calibration,
+    robustness_line,
+    store_path,
+)
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
-from firmware_tools.model.robot import load_robot
+from firmware_tools.model.gait import GaitTable
+from firmware_tools.model.robot import RobotDescription, load_robot
 from firmware_tools.runtime.loop import Runtime, RuntimeSettings
 from firmware_tools.runtime.plausibility import (
     check_calibration,
     check_rate_against_watchdog,
     emulated_bounds,
 )
-from firmware_tools.runtime.store import check_gait_for_upload, resolve
+from firmware_tools.runtime.store import (
+    DEFAULT_MIN_SUCCESS,
+    check_gait_for_upload,
+    check_robustness,
+    is_file_argument,
+    resolve,
+)
 from firmware_tools.servos.factory import check_rate
 
 
@@ -33,7 +53,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "stops at once (damping, then motor mode off). Exit 0 on a complete run or a "
         "controlled stop with every servo's exit acknowledged, 3 on a safety stop, 4 when "
         "the pre-flight refuses (nothing moved), 5 when a servo did not acknowledge its "
-        "exit from motor mode.")
+        "exit from motor mode; the summary ends with the verdict line that says which. On a "
+        "real bus (not --bus virtual) it shows what it will move and asks for a typed `yes` "
+        "first (--yes skips it; with no terminal and no --yes it refuses, exit 2). A gait "
+        "file (not an installed gait) must pass upload's robustness gate, or --force.")
     p.add_argument("gait", metavar="NAME|GAIT.yaml",
                    help="an installed gait by name, or a gait file: a path with a folder "
                    "(./FILE) or ending .yaml / .yml")
@@ -47,6 +70,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     g.add_argument("--cycles", type=int, help="gait cycles to run (default 3)")
     g.add_argument("--duration", type=float, help="seconds of gait to run")
     p.add_argument("--log", metavar="FILE.rrd", help="record the run for the rerun viewer")
+    add_yes_option(p, "run")
+    p.add_argument("--force", action="store_true",
+                   help="run a gait file that upload's robustness gate refuses (its stored "
+                   "report, at upload's default --min-success "
+                   f"{DEFAULT_MIN_SUCCESS:g}), with a warning; an installed gait passed "
+                   "upload already")
     return p
 
 
@@ -64,11 +93,28 @@ def run(args: argparse.Namespace) -> int:
     cal = load_current_calibration(args, robot)
     check_calibration(cal, robot)
     check_gait_for_upload(gait, robot, cal)  # the same checks as an upload
+    robustness = None
+    if is_file_argument(args.gait):  # a file, not an upload: upload's gate applies here
+        if args.force:
+            text, warn = robustness_line(gait.source, robot, DEFAULT_MIN_SUCCESS, True,
+                                         "run")
+            robustness = text
+            if warn:
+                print(text.replace("installed with --force", "running with --force", 1),
+                      file=sys.stderr, flush=True)
+        else:
+            robustness = check_robustness(gait, DEFAULT_MIN_SUCCESS, "run").summary
+    elif args.force:
+        raise UserError(f"--force is for a gait file: {args.gait!r} is installed, so upload "
+                        "checked it already")
     check_outputs({"--log": args.log, "--can-log": args.can_log},
                   {"GAIT": gait.source, "--robot": robot.source, "--calibration": cal.source,
                    "--emulator-truth": args.emulator_truth})
     settings = RuntimeSettings(rate=args.rate, duration=args.duration,
                                cycles=args.cycles if args.cycles or args.duration else 3)
+    if real_bus(args) and not _armed(args, gait, robot, cal, settings, robustness):
+        print("run: not armed: nothing moved", file=sys.stderr)
+        return 2
     recorder = None
     if args.log:
         from firmware_tools.recording.rerun import RunRecorder
@@ -94,6 +140,23 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"CAN trace: {args.can_log}")
     _report("\n".join(lines))
     return summary.exit_code
+
+
+def _armed(args: argparse.Namespace, gait: GaitTable, robot: RobotDescription,
+           cal: Calibration, settings: RuntimeSettings, robustness: str | None) -> bool:
+    """On a real bus: what will move, and a typed ``yes`` (or ``--yes``)."""
+    how_long = (f"{settings.duration:g} s" if settings.duration is not None
+                else f"{settings.cycles} cycles")
+    where = "a gait file" if is_file_argument(args.gait) else "installed"
+    lines = [f"about to move the robot on a real bus: gait {gait.name!r} ({gait.event}, "
+             f"{where}: {gait.source}) at {settings.rate:g} Hz for {how_long}, from wherever "
+             "the legs are to its start pose at "
+             f"{settings.start_speed:g} rad/s",
+             f"  robot {robot.name!r} ({robot.source}), calibration {cal.source}, "
+             f"{describe_bus(args)}"]
+    if robustness:
+        lines.append(f"  {robustness}")
+    return confirm("run", lines, args.yes, prompt="Type yes to move the robot: ", say=_report)
 
 
 _stdout_lost = False

@@ -14,7 +14,8 @@ import numpy as np
 
 from firmware_tools.calibration.file import Calibration
 from firmware_tools.cli import add_robot_option, command_parser
-from firmware_tools.cli._bus import BusSession, add_bus_options, open_bus
+from firmware_tools.cli._bus import BusSession, add_bus_options, describe_bus, open_bus, real_bus
+from firmware_tools.cli._confirm import confirm
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.outputs import check_outputs
 from firmware_tools.model.robot import RobotDescription, load_robot
@@ -31,6 +32,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "joint within its limits at a safe speed and gain, checks that it arrived, then "
         "--hold keeps it or it is released (damping, then motor mode off); `servos zero "
         "JOINT|ID` makes a servo's present position its zero, after a typed `yes` or --yes. "
+        "On a real bus (not --bus virtual) jog shows what it will move and asks for a typed "
+        "`yes` too (--yes skips it; with no terminal and no --yes it refuses, exit 2). "
         "A fault, missed replies or Ctrl-C during a move end in the runtime's safe stop.",
         epilog="jog exit codes: 0 done, 2 refused (nothing moved), 3 safety stop or not "
         "arrived, 5 exit from motor mode not acknowledged, 130 Ctrl-C during the move.")
@@ -72,9 +75,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     j.add_argument("--hold", type=float, nargs="?", const=math.inf, default=0.0, metavar="S",
                    help="after arriving, hold the joint (S seconds, or until Ctrl-C without S); "
                    "default: release it at once")
-    z = p.add_argument_group("zero")
+    z = p.add_argument_group("zero and jog")
     z.add_argument("--yes", action="store_true",
-                   help="zero without asking (needed when there is no terminal)")
+                   help="zero, or jog on a real bus, without the typed `yes` (needed when "
+                   "there is no terminal)")
     return p
 
 
@@ -110,8 +114,8 @@ def run(args: argparse.Namespace) -> int:
     if args.action is not None and (args.watch or args.count is not None):
         raise UserError(f"--watch and --count are for reading the servos, not `servos "
                         f"{args.action}`")
-    if args.yes and args.action != "zero":
-        raise UserError("--yes is for `servos zero`")
+    if args.yes and args.action not in ("zero", "jog"):
+        raise UserError("--yes is for `servos zero` and `servos jog`")
     robot = load_robot(args.robot)
     cal = _calibration(args, robot)
     check_outputs({"--can-log": args.can_log},
@@ -250,6 +254,18 @@ def _jog(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | N
     check_rate(robot, args.rate)
     check_rate_against_watchdog(args.rate, robot.actuator.watchdog)
     opts = jog_options(robot, args.speed, args.kp, args.kd, args.tol, args.hold, args.rate)
+    if real_bus(args):
+        move = f"by {args.by:+g} rad" if args.by is not None else f"to {args.to:g} rad"
+        then = ("then held" + (f" {opts.hold:g} s" if math.isfinite(opts.hold) else
+                               " until Ctrl-C")) if opts.hold else "then released"
+        lines = [f"about to move {robot.servo_map.describe(joint)} on a real bus: {move} "
+                 f"(model angle) at {opts.speed:g} rad/s, kp {opts.kp:g}, kd {opts.kd:g}, "
+                 f"{then}",
+                 f"  robot {robot.name!r} ({robot.source}), calibration {cal.source}, "
+                 f"{args.rate:g} Hz, {describe_bus(args)}"]
+        if not confirm("servos jog", lines, args.yes, prompt="Type yes to move it: "):
+            print("servos jog: not armed: nothing moved", file=sys.stderr)
+            return 2
     with open_bus(args, robot) as s, stop_signals(StopFlag()) as stop:
         res = Jog(s.bus, robot, cal, joint, opts, stop,
                   say=lambda t: print(t, flush=True)).run(args.by, args.to)
@@ -267,19 +283,13 @@ def _zero(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | 
     joint = parse_joint(args.joint, robot, ids=True)
     name = robot.servo_map.describe(joint)
     cal_note = f" ({cal.source})" if cal is not None and cal.source else ""
-    if not args.yes:
-        if not sys.stdin.isatty():
-            raise UserError(f"servos zero {args.joint}: no terminal to confirm on: nothing sent; "
-                            "add --yes to zero without asking")
-        print(f"This makes the present position of {name} its zero. The calibration"
-              f"{cal_note} of that joint becomes invalid: recalibrate after.", flush=True)
-        try:
-            answer = input("Type yes to zero it: ")
-        except EOFError:
-            answer = ""
-        if answer.strip() != "yes":
-            print("not zeroed: nothing sent", file=sys.stderr)
-            return 1
+    lines = [] if args.yes else [f"This makes the present position of {name} its zero. The "
+                                 f"calibration{cal_note} of that joint becomes invalid: "
+                                 "recalibrate after."]
+    if not confirm(f"servos zero {args.joint}", lines, args.yes, prompt="Type yes to zero it: ",
+                   nothing="nothing sent"):
+        print("not zeroed: nothing sent", file=sys.stderr)
+        return 1
     with open_bus(args, robot) as s:
         try:
             before = read_all(s.bus)

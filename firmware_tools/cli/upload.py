@@ -101,15 +101,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def robustness_line(path: Path, robot: RobotDescription, min_success: float,
-                    force: bool) -> tuple[str, bool]:
+                    force: bool, command: str = "upload") -> tuple[str, bool]:
     """The installed gait's stored robustness, so the user sees what was installed, and
-    whether it is a warning: with ``--force``, a gait that would have been refused."""
+    whether it is a warning: with ``--force``, a gait that would have been refused
+    (``command``: whose ``--force`` the refusal names)."""
     from firmware_tools.model.gait import load_gait
     from firmware_tools.runtime.store import UploadRefused
 
     gait = load_gait(path, robot)
     try:
-        rob = stored_robustness(gait)
+        rob = stored_robustness(gait, command)
     except UploadRefused as exc:  # only reachable with --force
         return f"warning: installed with --force: {exc}", True
     if rob is None:

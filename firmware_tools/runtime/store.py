@@ -178,7 +178,7 @@ class Robustness:
     summary: str  # one line for the user
 
 
-def stored_robustness(gait: GaitTable) -> Robustness | None:
+def stored_robustness(gait: GaitTable, command: str = "upload") -> Robustness | None:
     """The gait's ``evaluation.robustness`` (written by ``robustness --write`` or an
     ``optimise --fitness robust`` recheck), checked; ``None`` when it has none.
 
@@ -188,12 +188,13 @@ def stored_robustness(gait: GaitTable) -> Robustness | None:
     rep = (gait.evaluation or {}).get("robustness")
     if rep is None:
         return None
-    return read_robustness(rep, gait)
+    return read_robustness(rep, gait, command)
 
 
-def read_robustness(rep: Any, gait: GaitTable) -> Robustness:
+def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robustness:
     """A robustness report (``RobustnessReport.to_dict()``, stored or just made) as the
-    gate reads it, checked as :func:`stored_robustness` says."""
+    gate reads it, checked as :func:`stored_robustness` says; ``command`` is the one
+    whose ``--force`` the refusals name (``upload``, ``run``)."""
     where = str(gait.source) if gait.source else gait.name
     again = robustness_hint(where)
     field = "evaluation.robustness"
@@ -227,7 +228,7 @@ def read_robustness(rep: Any, gait: GaitTable) -> Robustness:
             "success does not count flight or the CG off its support" if static is None \
             else f"must be a whole number in [0, {runs}], got {describe_value(static)}"
         raise UploadRefused(f"{where}: {field}.random.static_failures: {what}; make it "
-                            f"again: {again} (or upload --force)")
+                            f"again: {again} (or {command} --force)")
     tol, now = rep.get("reach_tol"), RuntimeSettings().reach_tol
     if isinstance(tol, bool) or not isinstance(tol, int | float) or abs(tol - now) > 1e-12:
         if tol is None:
@@ -239,7 +240,7 @@ def read_robustness(rep: Any, gait: GaitTable) -> Robustness:
         raise UploadRefused(f"{where}: {field}.reach_tol: {made}, but the runtime moves a "
                             f"leg on within {now:g} rad of its waypoint, so the report's "
                             f"figures are not this runtime's; make it again: {again} (or "
-                            "upload --force)")
+                            f"{command} --force)")
     parts = [f"random {runs} robots: success {s70:.0%} at 70 % of the model's speed "
              f"({s50:.0%} at 50 %), {static} static-walking failures"]
     if _quantiles(rnd.get("speed_quantiles")) or _quantiles(rnd.get(
@@ -260,22 +261,23 @@ def read_robustness(rep: Any, gait: GaitTable) -> Robustness:
     return Robustness(s70, runs, head + "; ".join(parts))
 
 
-def check_robustness(gait: GaitTable, min_success: float) -> Robustness:
+def check_robustness(gait: GaitTable, min_success: float,
+                     command: str = "upload") -> Robustness:
     """Refuse (:class:`UploadRefused`, one line naming the gait, its figure and the
     threshold) a gait whose stored report shows less than ``min_success`` of its random
-    robots succeeding, or that has no report at all."""
+    robots succeeding, or that has no report at all; the line names ``command --force``."""
     where = str(gait.source) if gait.source else gait.name
-    rob = stored_robustness(gait)
+    rob = stored_robustness(gait, command)
     if rob is None:
         raise UploadRefused(
             f"{where}: no robustness report (evaluation.robustness), so it is not shown to walk "
             f"on robots other than the nominal one; make one: "
-            f"{robustness_hint(where)} (or upload --force)")
+            f"{robustness_hint(where)} (or {command} --force)")
     if rob.success < min_success:
         raise UploadRefused(
             f"{where}: success {rob.success:.0%} of {rob.runs} random robots at 70 % of the "
             f"model's speed, below the threshold {min_success:.0%} (--min-success); improve "
-            "it (optimise --fitness robust) or upload --force")
+            f"it (optimise --fitness robust) or {command} --force")
     return rob
 
 
