@@ -638,16 +638,18 @@ def calibrated(tmp_path_factory, robot):
     d = tmp_path_factory.mktemp("rt")
     cal = d / "cal.yaml"
     random_mounting(np.random.default_rng(7), robot).save(cal)  # = --emulator-seed 7's truth
+    from tests.test_upload import with_report
+
+    with_report(d, robot)  # d / "rob.yaml": a gait file `run` plays without --force
     return d, cal
 
 
 def start_run(d, cal, *extra):
     """``firmware-tools run`` on the virtual bus; returns once it printed that it runs (its
     signal handlers are in place then)."""
-    cmd = [sys.executable, "-m", "firmware_tools", "run", str(GAITS / "trot-sprint.yaml"), "--bus",
+    cmd = [sys.executable, "-m", "firmware_tools", "run", str(d / "rob.yaml"), "--bus",
            "virtual", "--emulator-seed", "7", "--calibration", str(cal), "--duration", "60",
-           "--rate", "100", "--force", "--can-log", str(d / "trace.log"), "--log",
-           str(d / "run.rrd"),
+           "--rate", "100", "--can-log", str(d / "trace.log"), "--log", str(d / "run.rrd"),
            *extra]
     p = subprocess.Popen(cmd, cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
