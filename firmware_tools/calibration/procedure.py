@@ -36,6 +36,11 @@ class CalibrationRefused(UserError):
     """The measurements do not support a calibration; says what to do."""
 
 
+class ResidualTooLarge(CalibrationRefused):
+    """A leg whose best fit leaves a foot residual above ``residual_tol``: the round trip's
+    verdict (``calibrate`` exits 1 on it), not a mistake in a file."""
+
+
 class Operator(Protocol):
     """Whoever places the limp legs: a person at a terminal, or the emulated operator."""
 
@@ -147,7 +152,7 @@ def solve_signs(robot: RobotDescription, leg: int, marks: np.ndarray, raw: np.nd
                 f"|{JOINTS[j]}| is larger")
     if worst[best] > settings.residual_tol:
         k = int(np.argmax(foot_err[best]))
-        raise CalibrationRefused(
+        raise ResidualTooLarge(
             f"{name}: best residual {worst[best] * 1000:.1f} mm at mark {k} exceeds "
             f"{settings.residual_tol * 1000:.1f} mm: check the zero pose and that the foot "
             "sits on the mark")
@@ -233,6 +238,29 @@ def verify(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operator,
         out.append(LegResult(leg, calibration.offset[leg], calibration.sign[leg], err,
                              q_est - target_q, np.full(3, np.nan)))
     return out
+
+
+def calibration_verdict(results: list[LegResult], settings: CalibrationSettings,
+                        verified: bool = False) -> tuple[bool, str]:
+    """The FK round trip's verdict as one line: ``(passed, "verdict: PASS (exit 0): …")``.
+    It passes when every foot residual at the jig's marks is within ``residual_tol``; a
+    new calibration also states its smallest sign margin against ``sign_margin`` (the
+    procedure refuses a leg that breaks either bound before it gets here)."""
+    worst, where = -1.0, ""
+    for r in results:
+        k = int(np.argmax(r.foot_residual))
+        if float(r.foot_residual[k]) > worst:
+            worst, where = float(r.foot_residual[k]), f"{LEGS[r.leg]} mark {k}"
+    passed = worst <= settings.residual_tol
+    text = (f"largest foot residual {worst * 1000:.2f} mm ({where}), "
+            f"{'within' if passed else 'above'} --residual-tol "
+            f"{settings.residual_tol * 1000:.1f} mm")
+    if not verified:
+        margin, at = min((float(r.sign_margin[j]), f"{LEGS[r.leg]} {JOINTS[j]}")
+                         for r in results for j in range(3))
+        text += (f"; smallest sign margin {margin * 1000:.1f} mm ({at}), at least "
+                 f"{settings.sign_margin * 1000:.0f} mm")
+    return passed, f"verdict: {'PASS (exit 0)' if passed else 'FAIL (exit 1)'}: {text}"
 
 
 def format_table(results: list[LegResult]) -> str:

@@ -14,7 +14,8 @@ import numpy as np
 
 from firmware_tools.calibration.file import Calibration
 from firmware_tools.cli import add_robot_option, command_parser
-from firmware_tools.cli._bus import BusSession, add_bus_options, open_bus
+from firmware_tools.cli._bus import BusSession, add_bus_options, describe_bus, open_bus, real_bus
+from firmware_tools.cli._confirm import confirm
 from firmware_tools.cli._servotools import (
     DEFAULT_KP_FRACTION,
     DEFAULT_SPEED_FRACTION,
@@ -83,6 +84,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     jog.add_argument("--hold", type=float, nargs="?", const=math.inf, default=0.0,
                      metavar="S", help="after arriving, hold the joint (S seconds, or until "
                      "Ctrl-C without S); default: release it at once")
+    jog.add_argument("--yes", action="store_true",
+                     help="on a real bus, move without the typed `yes` (needed when there is "
+                     "no terminal)")
     _shared_options(jog, under_action="jog")
     zero = actions.add_parser(
         "zero", help="make one servo's present position its zero",
@@ -296,6 +300,18 @@ def _jog(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | N
     check_rate(robot, args.rate)
     check_rate_against_watchdog(args.rate, robot.actuator.watchdog)
     opts = jog_options(robot, args.speed, args.kp, args.kd, args.tol, args.hold, args.rate)
+    if real_bus(args):
+        move = f"by {args.by:+g} rad" if args.by is not None else f"to {args.to:g} rad"
+        then = ("then held" + (f" {opts.hold:g} s" if math.isfinite(opts.hold) else
+                               " until Ctrl-C")) if opts.hold else "then released"
+        lines = [f"about to move {robot.servo_map.describe(joint)} on a real bus: {move} "
+                 f"(model angle) at {opts.speed:g} rad/s, kp {opts.kp:g}, kd {opts.kd:g}, "
+                 f"{then}",
+                 f"  robot {robot.name!r} ({robot.source}), calibration {cal.source}, "
+                 f"{args.rate:g} Hz, {describe_bus(args)}"]
+        if not confirm("servos jog", lines, args.yes, prompt="Type yes to move it: "):
+            print("servos jog: not armed: nothing moved", file=sys.stderr)
+            return 2
     with open_bus(args, robot) as s, stop_signals(StopFlag()) as stop:
         res = Jog(s.bus, robot, cal, joint, opts, stop,
                   say=lambda t: print(t, flush=True)).run(args.by, args.to)
@@ -313,19 +329,13 @@ def _zero(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | 
     joint = parse_joint(args.joint, robot, ids=True)
     name = robot.servo_map.describe(joint)
     cal_note = f" ({cal.source})" if cal is not None and cal.source else ""
-    if not args.yes:
-        if not sys.stdin.isatty():
-            raise UserError(f"servos zero {args.joint}: no terminal to confirm on: nothing sent; "
-                            "add --yes to zero without asking")
-        print(f"This makes the present position of {name} its zero. The calibration"
-              f"{cal_note} of that joint becomes invalid: recalibrate after.", flush=True)
-        try:
-            answer = input("Type yes to zero it: ")
-        except EOFError:
-            answer = ""
-        if answer.strip() != "yes":
-            print("not zeroed: nothing sent", file=sys.stderr)
-            return 1
+    lines = [] if args.yes else [f"This makes the present position of {name} its zero. The "
+                                 f"calibration{cal_note} of that joint becomes invalid: "
+                                 "recalibrate after."]
+    if not confirm(f"servos zero {args.joint}", lines, args.yes, prompt="Type yes to zero it: ",
+                   nothing="nothing sent"):
+        print("not zeroed: nothing sent", file=sys.stderr)
+        return 1
     with open_bus(args, robot) as s:
         try:
             before = read_all(s.bus)
