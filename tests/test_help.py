@@ -84,7 +84,7 @@ def test_servos_jog_and_zero_print_their_own_options(capsys):
     shared = {"--robot", "--bus", "--interface", "--channel", "--can-log", "--emulator-truth",
               "--emulator-seed", "--calibration"}
     assert jog == shared | {"--by", "--to", "--speed", "--kp", "--kd", "--tol",
-                            "--hold", "--rate"}
+                            "--hold", "--rate", "--yes"}
     assert zero == shared | {"--yes"}
     assert top == shared | {"--rate", "--json", "--watch", "--interval", "--count"}
 
