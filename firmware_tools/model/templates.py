@@ -117,7 +117,7 @@ CRAWL_ORDERS = {"sprint": ("RL", "FL", "RR", "FR"), "rotation": ("FL", "RL", "RR
 CRAWL_DEFAULTS: dict = {
     "stride": {"sprint": 0.06, "rotation": 0.4},
     "reach": 0.08, "height": 0.12, "lift": 0.015, "max_shift": 0.03, "margin": 0.025,
-    "shift_beats": 3, "swing_beats": 6,
+    "shift_beats": 3, "swing_beats": 6, "hover": 0.003,
 }
 
 
@@ -139,14 +139,38 @@ class CrawlShape:
     def K(self) -> int:  # noqa: N802 - the SPEC's name
         return 4 * self.beats
 
+    @property
+    def n_stance(self) -> int:
+        """Waypoints on the ground: touch-down (0) to lift-off (``n_stance - 1``)."""
+        return self.K - self.swing_beats
+
     def rp(self) -> list[bool]:
-        """Touch-down at 0, lift-off at ``K - swing_beats``, raised in between."""
-        return [True] * (self.K - self.swing_beats + 1) + [False] * (self.swing_beats - 1)
+        """Touch-down at 0, lift-off at ``n_stance - 1``, then ``swing_beats`` raised points
+        (the last one hovering over the touch-down point)."""
+        return [True] * self.n_stance + [False] * self.swing_beats
 
     def touch_down(self, g: int) -> int:
-        """The beat boundary where the leg of window ``g`` touches down (the end of its
-        window); it reaches its waypoint ``i`` at ``touch_down(g) + i``."""
-        return self.beats * (g + 1)
+        """The beat boundary where the leg of window ``g`` touches down: the end of the
+        next window's first shift beat (the swing ends hovering over the touch-down point,
+        and the foot comes down while the body starts its shift, so slowly: the beat
+        motion moves it in proportion to the shift). It reaches its waypoint ``i`` at
+        ``touch_down(g) + i``."""
+        return self.beats * (g + 1) + 1
+
+    def lift_off(self, w: int) -> int:
+        """The beat boundary where the leg of window ``w`` lifts off."""
+        return self.beats * w + self.shift_beats
+
+    def support_checks(self, w: int) -> range:
+        """The beat boundaries at which window ``w``'s leg is off the ground (lift-off to
+        touch-down): when the CG must be inside the other three feet's triangle."""
+        return range(self.lift_off(w), self.touch_down(w) + 1)
+
+    @property
+    def lead(self) -> int:
+        """Moves from the first window's start to its lift-off (the start state is beat
+        boundary 1: the last window's leg has just touched down)."""
+        return self.shift_beats - 1
 
     def progress(self, tau: np.ndarray, stride: float) -> np.ndarray:
         """The body's forward progress (m or rad, unwrapped) at beat boundaries ``tau``: it
@@ -182,18 +206,20 @@ def triangle_margin(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 def crawl_feet(robot: RobotDescription, event: str, stride: float, reach: float,
                height: float, lift: float, order: tuple[str, ...], shifts: np.ndarray,
-               shape: CrawlShape = CrawlShape()) -> tuple[np.ndarray, list[bool]]:
+               shape: CrawlShape = CrawlShape(), hover: float = 0.003
+               ) -> tuple[np.ndarray, list[bool]]:
     """Robot-frame waypoint feet (4, K, 3) and ``rp`` of the crawl.
 
     ``shifts`` (4, 2): the body's offset in the robot frame (m) during each window's swing
     (window ``w`` is the swing of ``order[w]``). A foot stays where it touched down until
     it lifts off, so in the robot frame it moves against the body: back by the body's
     progress (about O for a rotation) and against its shift. The swing carries the foot
-    from its lift-off point to the next touch-down point at ``lift`` above the ground,
-    rising in the first beat and landing in the last."""
+    from its lift-off point to over the next touch-down point at ``lift`` above the
+    ground (rising in the first beat, coming down to ``hover`` in the last), and it
+    touches down in the next window's first shift beat."""
     k = shape.K
     rp = shape.rp()
-    n_stance = k - shape.swing_beats + 1  # waypoints 0 .. lift-off
+    n_stance = shape.n_stance
     spec = event_spec(event)
     base = neutral_feet(robot, reach, height)
     out = np.zeros((4, k, 3))
@@ -213,9 +239,11 @@ def crawl_feet(robot: RobotDescription, event: str, stride: float, reach: float,
         out[leg, :n_stance, :2] = xy
         out[leg, :n_stance, 2] = n[2]
         for j in range(1, shape.swing_beats):  # raised, from lift-off to the next touch-down
-            frac = j / shape.swing_beats
+            frac = j / (shape.swing_beats - 1)
             out[leg, n_stance - 1 + j, :2] = (1 - frac) * xy[-1] + frac * xy[0]
             out[leg, n_stance - 1 + j, 2] = n[2] + lift
+        out[leg, k - 1, :2] = xy[0]  # hovering over the touch-down point
+        out[leg, k - 1, 2] = n[2] + hover
     return out, rp
 
 
@@ -224,16 +252,15 @@ def crawl_margins(robot: RobotDescription, event: str, stride: float, reach: flo
                   cg: np.ndarray | None = None, shape: CrawlShape = CrawlShape()
                   ) -> np.ndarray:
     """The CG's margin inside the support triangle (m, positive inside) at each swing's
-    beat boundaries, (4 windows, swing_beats + 1): with ``cg`` (same shape, 2) the
+    beat boundaries, (4 windows, swing_beats + 2): with ``cg`` (same shape, 2) the
     robot-frame CG at those moments, else O."""
     feet, _ = crawl_feet(robot, event, stride, reach, height, 0.0, order, shifts, shape)
     legs = [LEGS.index(name) for name in order]
-    n = shape.swing_beats + 1
+    n = len(shape.support_checks(0))
     tri = np.zeros((4, n, 3, 2))
     for w in range(4):
         support = [g for g in range(4) if g != w]
-        first = shape.beats * w + shape.shift_beats
-        for j, tau in enumerate(range(first, first + n)):
+        for j, tau in enumerate(shape.support_checks(w)):
             for m, g in enumerate(support):
                 tri[w, j, m] = feet[legs[g], (tau - shape.touch_down(g)) % shape.K, :2]
     point = np.zeros((4, n, 2)) if cg is None else cg
@@ -279,14 +306,13 @@ def _best_shifts(robot: RobotDescription, event: str, stride: float, reach: floa
 
 def _swing_cg(q: np.ndarray, robot: RobotDescription, order: tuple[str, ...],
               shape: CrawlShape) -> np.ndarray:
-    """The robot-frame CG (4, swing_beats + 1, 2) at each swing's beat boundaries (as
+    """The robot-frame CG (4, swing_beats + 2, 2) at each swing's beat boundaries (as
     :func:`crawl_margins` indexes them), from the waypoints ``q`` (4, K, 3)."""
     legs = [LEGS.index(name) for name in order]
-    n = shape.swing_beats + 1
+    n = len(shape.support_checks(0))
     out = np.zeros((4, n, 2))
     for w in range(4):
-        first = shape.beats * w + shape.shift_beats
-        for j, tau in enumerate(range(first, first + n)):
+        for j, tau in enumerate(shape.support_checks(w)):
             pose = np.zeros((4, 3))
             for g in range(4):
                 pose[legs[g]] = q[legs[g], (tau - shape.touch_down(g)) % shape.K]
@@ -306,6 +332,7 @@ def crawl_gait(
     order: tuple[str, ...] | None = None,
     shape: CrawlShape = CrawlShape(),
     name: str | None = None,
+    hover: float | None = None,
 ) -> GaitTable:
     """The hand-made crawl for ``event`` (a statically stable walk: one leg in the air at a
     time), as a validated gait table for ``robot`` under the ``sequence`` rule, its
@@ -317,6 +344,7 @@ def crawl_gait(
     if stride is None:
         stride = CRAWL_DEFAULTS["stride"][event]
     order = tuple(order or CRAWL_ORDERS[event])
+    hover = CRAWL_DEFAULTS["hover"] if hover is None else hover
     if sorted(order) != sorted(LEGS):
         raise ValueError(f"the crawl's order must name each of {', '.join(LEGS)} once, got "
                          f"{', '.join(order)}")
@@ -325,7 +353,8 @@ def crawl_gait(
     for _ in range(2):  # the CG moves with the legs: shifts for O, then for the CG they give
         shifts = _best_shifts(robot, event, stride, reach, height, order, max_shift, cg,
                               shifts, margin, shape)
-        feet, rp = crawl_feet(robot, event, stride, reach, height, lift, order, shifts, shape)
+        feet, rp = crawl_feet(robot, event, stride, reach, height, lift, order, shifts, shape,
+                              hover)
         q = np.swapaxes(kinematics.ik_robot(np.swapaxes(feet, 0, 1), robot), 0, 1)
         cg = _swing_cg(q, robot, order, shape)
     margins = crawl_margins(robot, event, stride, reach, height, order, shifts, cg, shape)
@@ -337,6 +366,7 @@ def crawl_gait(
         "reach": reach,
         "height": height,
         "lift": lift,
+        "hover": hover,
         "max_shift": max_shift,
         "margin": margin,
         "order": list(order),
@@ -346,5 +376,5 @@ def crawl_gait(
         "min_margin": round(float(margins.min()), 6),
     }
     return make_gait(name or f"crawl-{event}", event, rp, q, robot, sync="sequence",
-                     phases=crawl_phases(rp, order, shape.shift_beats), motion="beat",
+                     phases=crawl_phases(rp, order, shape.lead), motion="beat",
                      provenance=provenance)
