@@ -20,13 +20,16 @@ def modules_after(argv: list[str]) -> set[str]:
 def test_help_imports_no_subcommand_and_no_numpy():
     mods = modules_after(["--help"])
     assert "firmware_tools.cli" in mods
-    assert not any(m.startswith("firmware_tools.cli.") for m in mods)
+    # _signals is main's own (signal handling from the first moment), importing nothing heavy
+    own = mods - {"firmware_tools.cli._signals"}
+    assert not any(m.startswith("firmware_tools.cli.") for m in own)
     assert "numpy" not in mods and "numba" not in mods
 
 
 def test_a_command_imports_only_its_own_module():
     mods = modules_after(["robot", "--help"])
-    assert {m for m in mods if m.startswith("firmware_tools.cli.")} == {"firmware_tools.cli.robot"}
+    assert {m for m in mods if m.startswith("firmware_tools.cli.")} == {
+        "firmware_tools.cli.robot", "firmware_tools.cli._signals"}
     assert "numba" not in modules_after(["physics", "--help"])  # physics never compiles
 
 

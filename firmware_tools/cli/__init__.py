@@ -18,6 +18,7 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from firmware_tools import __version__
 from firmware_tools.io.errors import UserError
@@ -82,7 +83,21 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``firmware-tools`` and ``python -m firmware_tools``."""
+    """Entry point of ``firmware-tools`` and ``python -m firmware_tools``.
+
+    Ctrl-C, SIGTERM and SIGHUP (:mod:`firmware_tools.cli._signals`): during start-up the
+    command does not start; while it runs, the first stops it cleanly and the second
+    exits at once; either way exit 130 and no traceback."""
+    from firmware_tools.cli import _signals
+
+    old = _signals.start()  # before the command's module (numpy, MuJoCo ...) is imported
+    try:
+        return _main(argv, _signals)
+    finally:
+        _signals.finish(old, program=argv is None)
+
+
+def _main(argv: Sequence[str] | None, signals: ModuleType) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     chosen = next((a for a in argv if not a.startswith("-")), "")
     parser = build_parser(chosen if chosen in COMMANDS else "")
@@ -90,16 +105,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except BrokenPipeError:  # --help into a closed pipe
         return _closed_stdout(0)
+    if signals.received():  # during start-up: nothing was started
+        _say(f"firmware-tools {args.command}: interrupted ({signals.first_signal()}) "
+             "before it started")
+        return 130
+    signals.running()
     try:
         code = int(args._run(args) or 0)
     except UserError as exc:
         _say(f"firmware-tools {args.command}: error: {exc}")
         code = EXIT_USER_ERROR
     except KeyboardInterrupt:
-        _say(f"firmware-tools {args.command}: interrupted")
+        _say(f"firmware-tools {args.command}: interrupted"
+             + (f" ({signals.first_signal()})" if signals.first_signal() else ""))
         code = 130
     except BrokenPipeError as exc:
         return _closed_stdout(getattr(exc, "exit_code", EXIT_BROKEN_PIPE))
+    signals.settled(code)
     try:
         sys.stdout.flush()  # a closed stdout shows here, while the command's code is known
     except BrokenPipeError:

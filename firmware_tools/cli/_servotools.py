@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import signal
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ import numpy as np
 
 from firmware_tools import JOINTS, LEGS
 from firmware_tools.calibration.file import Calibration
+from firmware_tools.cli._signals import handling
 from firmware_tools.io.errors import UserError
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import start_bounds
@@ -71,22 +71,14 @@ class StopFlag:
 @contextlib.contextmanager
 def stop_signals(stop: StopFlag) -> Iterator[StopFlag]:
     """Ctrl-C and the abort signals set ``stop`` instead of raising, while inside."""
-    def on_int(signum: int, frame: object) -> None:
-        stop.interrupt = True
+    def on_signal(name: str, n: int) -> None:
+        if name == "SIGINT":
+            stop.interrupt = True
+        else:
+            stop.abort = name
 
-    def on_abort(signum: int, frame: object) -> None:
-        stop.abort = signal.Signals(signum).name
-
-    old = {signal.SIGINT: signal.signal(signal.SIGINT, on_int)}
-    for name in ("SIGTERM", "SIGHUP", "SIGQUIT"):
-        sig = getattr(signal, name, None)
-        if sig is not None:
-            old[sig] = signal.signal(sig, on_abort)
-    try:
+    with handling(on_signal):
         yield stop
-    finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
 
 
 def parse_joint(text: str, robot: RobotDescription, ids: bool = False) -> int:

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 
-from firmware_tools.cli import add_robot_option, command_parser
+from firmware_tools.cli import _signals, add_robot_option, command_parser
 from firmware_tools.cli._bus import add_bus_options, open_bus
 from firmware_tools.cli.upload import add_store_options, load_current_calibration, store_path
 from firmware_tools.io.errors import UserError
@@ -20,6 +19,7 @@ from firmware_tools.runtime.plausibility import (
     emulated_bounds,
 )
 from firmware_tools.runtime.store import check_gait_for_upload, resolve
+from firmware_tools.runtime.summary import RunSummary
 from firmware_tools.servos.factory import check_rate
 
 
@@ -74,27 +74,28 @@ def run(args: argparse.Namespace) -> int:
         from firmware_tools.recording.rerun import RunRecorder
 
         recorder = RunRecorder(args.log, robot, gait, args.rate)
-    try:
-        with open_bus(args, robot) as s:
-            rt = Runtime(gait, robot, cal, s.bus, settings, recorder, feet_check=True)
-            if s.emulator is not None:  # servos in this process: judged as such
-                rt.bounds = emulated_bounds(rt.bounds)
-            if sys.stderr.isatty():
-                rt.on_status = _status_line
-            summary = _with_signals(rt)
-            if rt.on_status is not None:
-                _status_line(None)  # end the live line before the summary
-    finally:
-        if recorder is not None:
-            recorder.close()
-    lines = [summary.format()]
-    if args.log:
-        lines.append(f"rerun log: {args.log}  (firmware-tools replay {args.log})")
-    if args.can_log:
-        lines.append(f"CAN trace: {args.can_log}")
-    _report("\n".join(lines))
+    stop = _RunSignals()
+    with _signals.handling(stop.on_signal):
+        try:
+            with open_bus(args, robot) as s:
+                rt = Runtime(gait, robot, cal, s.bus, settings, recorder, feet_check=True)
+                if s.emulator is not None:  # servos in this process: judged as such
+                    rt.bounds = emulated_bounds(rt.bounds)
+                if sys.stderr.isatty():
+                    rt.on_status = _status_line
+                summary = stop.run(rt)
+                if rt.on_status is not None:
+                    _status_line(None)  # end the live line before the summary
+        finally:
+            if recorder is not None:
+                recorder.close()
+        lines = [summary.format()]
+        if args.log:
+            lines.append(f"rerun log: {args.log}  (firmware-tools replay {args.log})")
+        if args.can_log:
+            lines.append(f"CAN trace: {args.can_log}")
+        _report("\n".join(lines))
     return summary.exit_code
-
 
 _stdout_lost = False
 
@@ -123,11 +124,6 @@ def _report(text: str) -> None:
         pass
 
 
-#: Signals that stop at once (the safe stop): a terminal or ssh session closed (SIGHUP),
-#: Ctrl-\ (SIGQUIT), kill (SIGTERM).
-ABORT_SIGNALS = ("SIGTERM", "SIGHUP", "SIGQUIT")
-
-
 def format_status(st: dict) -> str:
     """The live line of a run: cycle, achieved rate, overruns, missed replies, worst
     tracking error, hottest servo, time left."""
@@ -149,31 +145,50 @@ def _status_line(st: dict | None) -> None:
         pass
 
 
-def _with_signals(rt: Runtime):  # noqa: ANN202
-    presses = 0
+class _RunSignals:
+    """``run``'s signals (through :func:`firmware_tools.cli._signals.handling`): before
+    the runtime starts, the first one ends the command (exit 130, nothing moved) and a
+    second exits at once; while it runs, a first Ctrl-C is the controlled stop and a
+    second, or SIGTERM, SIGHUP, SIGQUIT, the safe stop at once; once it has stopped,
+    whatever comes is ignored while the log is closed and the summary printed, so the
+    exit code is the run's (docs/RUNTIME.md's table) whatever the number of Ctrl-C."""
 
-    def on_sigint(signum: int, frame: object) -> None:
-        nonlocal presses
-        presses += 1
-        if presses == 1:
+    def __init__(self) -> None:
+        self.rt: Runtime | None = None
+        self.done = False
+        self.before = 0  # signals before the runtime started
+
+    def on_signal(self, name: str, n: int) -> None:
+        if self.done:
+            return
+        rt = self.rt
+        if rt is None:
+            self.before += 1
+            if self.before == 1:
+                raise KeyboardInterrupt(name)
+            _signals.exit_now(_signals.EXIT_INTERRUPTED)
+        if name == "SIGINT" and n == 1:
             rt.request_stop("Ctrl-C")
-            print("stopping at the next point with four feet down (Ctrl-C again: stop now)",
-                  file=sys.stderr)
-        else:
+            _signals.say("stopping at the next point with four feet down (Ctrl-C again: "
+                         "stop now)")
+        elif name == "SIGINT":
             rt.abort("second Ctrl-C")
+        else:
+            rt.abort(name)
 
-    def on_abort(signum: int, frame: object) -> None:
-        rt.abort(signal.Signals(signum).name)
+    def run(self, rt: Runtime) -> RunSummary:
+        """Say so, and run ``rt`` (the first of this object's signals after this stop it)."""
+        self.rt = rt
+        try:
+            _report(f"running {rt.gait.name!r} at {rt.s.rate:g} Hz (the robot resting on its "
+                    "four feet: pre-flight checks them against the calibration)")
+            return rt.run()
+        finally:
+            self.done = True
 
-    old = {signal.SIGINT: signal.signal(signal.SIGINT, on_sigint)}
-    for name in ABORT_SIGNALS:
-        sig = getattr(signal, name, None)
-        if sig is not None:
-            old[sig] = signal.signal(sig, on_abort)
-    try:
-        _report(f"running {rt.gait.name!r} at {rt.s.rate:g} Hz (the robot resting on its "
-                "four feet: pre-flight checks them against the calibration)")
-        return rt.run()
-    finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+
+def _with_signals(rt: Runtime) -> RunSummary:
+    """``rt.run()`` with ``run``'s signals (tests/test_runtime.py calls it in-process)."""
+    stop = _RunSignals()
+    with _signals.handling(stop.on_signal):
+        return stop.run(rt)
