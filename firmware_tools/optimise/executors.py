@@ -11,11 +11,21 @@ rescheduled by the scheduler on another worker (Dask's ``allowed_failures``), an
 exception in a task is retried ``retries`` times, so a lost worker costs its tasks a
 retry, not the run. Results do not depend on where they ran: each job is a
 deterministic physics check of one gait.
+
+Workers never outlive the process that started them, and leave Ctrl-C to it
+(:func:`worker_init`: a pool's initializer, and a local cluster's worker preload): they
+ignore SIGINT and SIGHUP (a terminal sends those to the whole process group; the parent
+stops the pool), and die with their parent, even one killed with SIGKILL (Linux's
+``PR_SET_PDEATHSIG``; elsewhere a thread watching the parent's pid).
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import sys
+import threading
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -68,7 +78,8 @@ class LocalProcesses(Executor):
             from concurrent.futures import ProcessPoolExecutor
 
             self._pool = ProcessPoolExecutor(self.workers,
-                                             mp_context=multiprocessing.get_context("fork"))
+                                             mp_context=multiprocessing.get_context("fork"),
+                                             initializer=worker_init, initargs=(os.getpid(),))
         chunk = max(1, len(jobs) // (4 * self.workers))
         return list(self._pool.map(fn, jobs, chunksize=chunk))
 
@@ -97,7 +108,7 @@ class DaskExecutor(Executor):
             n = workers or default_processes()
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                          host="127.0.0.1", dashboard_address=None,
-                                         silence_logs=40)
+                                         silence_logs=40, preload=[__name__])
             try:
                 self.client = Client(self._cluster)
             except BaseException:  # no cluster left running behind a failed start
@@ -127,6 +138,57 @@ class DaskExecutor(Executor):
         if self._cluster is not None:
             self._cluster.close()
             self._cluster = None
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+PARENT_WATCH_PERIOD = 0.5  # s: the fallback's look at the parent's pid
+
+
+def die_with_parent(sig: int = signal.SIGKILL) -> bool:
+    """Have Linux send ``sig`` to this process when its parent dies (``prctl``
+    ``PR_SET_PDEATHSIG``); False where that is not available."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def watch_parent(parent_pid: int, period: float = PARENT_WATCH_PERIOD) -> threading.Thread:
+    """A daemon thread that ends this process once its parent ``parent_pid`` is gone (the
+    fallback of :func:`die_with_parent`: an orphan is adopted by another process)."""
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(period)
+        os._exit(1)
+
+    t = threading.Thread(target=watch, name="watch-parent", daemon=True)
+    t.start()
+    return t
+
+
+def worker_init(parent_pid: int) -> None:
+    """A worker process's first act: SIGINT and SIGHUP ignored (its parent handles them
+    and stops the pool), SIGTERM back to its default (a forked worker inherits its
+    parent's handlers; a pool is terminated with it), and death with ``parent_pid``."""
+    for name in ("SIGINT", "SIGHUP"):
+        if (sig := getattr(signal, name, None)) is not None:
+            signal.signal(sig, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if not die_with_parent():
+        watch_parent(parent_pid)
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+
+
+def dask_setup(worker: object) -> None:
+    """Dask's worker preload hook (``LocalCluster(preload=[this module])``): the local
+    cluster's worker processes are this process's children, set up as a pool's."""
+    worker_init(os.getppid())
 
 
 def default_processes() -> int:
