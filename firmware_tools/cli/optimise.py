@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as dt
 import math
 import shlex
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from firmware_tools import __version__
 from firmware_tools.cli import add_robot_option, command_parser
@@ -18,7 +20,12 @@ from firmware_tools.io.paths import gait_file, packaged_gait
 from firmware_tools.model.events import EVENT_NAMES, EVENTS
 from firmware_tools.model.fitness import FITNESSES
 from firmware_tools.model.gait import SYNC_RULES, load_gait
-from firmware_tools.model.robot import load_robot
+from firmware_tools.model.robot import RobotDescription, load_robot
+
+if TYPE_CHECKING:
+    from firmware_tools.model.gait import GaitTable
+    from firmware_tools.optimise.base import Optimiser
+    from firmware_tools.optimise.driver import OptimiseResult
 
 #: Initial scale per optimiser, tuned at 10,000 evaluations (docs/OPTIMISERS.md).
 DEFAULT_SIGMA0 = {"ga": 0.005, "cmaes": 0.002}
@@ -138,8 +145,6 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     from firmware_tools.optimise import make_optimiser, optimise
     from firmware_tools.optimise.base import SearchSpace
-    from firmware_tools.optimise.history import write_figure7, write_history
-    from firmware_tools.sim.reference import simulate
 
     spec = EVENTS[args.event]
     args.optimiser = args.optimiser or spec.default_optimiser
@@ -182,54 +187,88 @@ def run(args: argparse.Namespace) -> int:
     if args.cluster and not physical:
         raise UserError("--cluster runs physics checks: use it with --fitness physics or "
                         "robust (the model's fitnesses run compiled on this machine's cores)")
+    from firmware_tools.cli import _signals
     from firmware_tools.optimise.driver import RobustOptions
     from firmware_tools.optimise.executors import Serial, make_executor
 
-    executor = make_executor(args.cluster, args.workers) if physical else Serial()
-    where = (executor.describe() if physical
-             else f"{args.workers or 'all'} local cores")
     generations = None if args.budget is not None else args.generations
     total = generations or max(1, args.budget // opt.population)
-    bar = None
-    if not args.quiet and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, unit="gen", desc=f"{args.optimiser} {args.event}",
-                   file=sys.stderr, dynamic_ncols=True)
-
-    rrd = None
-    if args.log:
-        from firmware_tools.recording.rerun import OptimiserRecorder
-
-        rrd = OptimiserRecorder(args.log, f"optimise {args.event} {args.optimiser}")
-
-    def progress(rec: object) -> None:
-        if rrd is not None:
-            rrd.generation(rec)
-        if bar is not None:
-            rate = rec.evaluations / rec.elapsed if rec.elapsed > 0 else 0.0
-            bar.set_postfix_str(f"best {rec.best_so_far:+.4f}  {rate:,.1f} eval/s on {where}",
-                                refresh=False)
-            bar.update(1)
-
+    # Pools still open: closed after the outputs are written, so that an interrupt keeps
+    # its gait even when a second one comes while a pool finishes its running tasks.
+    pools = contextlib.ExitStack()
     try:
-        result = optimise(opt, start.rp, robot, args.event, args.fitness,
-                          generations=generations, budget=args.budget,
-                          workers=args.workers, on_generation=progress, template=start,
-                          physics_cycles=args.physics_cycles, sync=args.sync,
-                          executor=executor if physical else None,
-                          robust=RobustOptions(args.robots, args.quantile, args.seed,
-                                               args.static, args.success_bar),
-                          evaluator=args.evaluator)
+        executor = pools.enter_context(
+            make_executor(args.cluster, args.workers) if physical else Serial())
+        where = (executor.describe() if physical
+                 else f"{args.workers or 'all'} local cores")
+        bar = None
+        lines = not args.quiet and not sys.stderr.isatty()  # a log: one line per generation
+        if not args.quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="gen", desc=f"{args.optimiser} {args.event}",
+                       file=sys.stderr, dynamic_ncols=True)
+
+        rrd = None
+        if args.log:
+            from firmware_tools.recording.rerun import OptimiserRecorder
+
+            rrd = OptimiserRecorder(args.log, f"optimise {args.event} {args.optimiser}")
+
+        def progress(rec: object) -> None:
+            if rrd is not None:
+                rrd.generation(rec)
+            rate = rec.evaluations / rec.elapsed if rec.elapsed > 0 else 0.0
+            if bar is not None:
+                bar.set_postfix_str(f"best {rec.best_so_far:+.4f}  {rate:,.1f} eval/s on {where}",
+                                    refresh=False)
+                bar.update(1)
+            elif lines:
+                _signals.say(f"generation {rec.generation}/{total}: {rec.evaluations} evaluations, "
+                             f"best {rec.best_so_far:+.4f}  ({rate:,.1f} eval/s on {where})")
+
+        try:
+            result = optimise(opt, start.rp, robot, args.event, args.fitness,
+                              generations=generations, budget=args.budget,
+                              workers=args.workers, on_generation=progress, template=start,
+                              physics_cycles=args.physics_cycles, sync=args.sync,
+                              executor=executor if physical else None,
+                              robust=RobustOptions(args.robots, args.quantile, args.seed,
+                                                   args.static, args.success_bar),
+                              evaluator=args.evaluator)
+        finally:
+            if bar is not None:
+                bar.close()
+            if rrd is not None:
+                rrd.close()
+        stopped = "the search" if result.interrupted else None
+        if not result.interrupted:
+            try:
+                pools.close()  # the search's pool is not needed by what follows
+            except KeyboardInterrupt:
+                stopped = "the end of the search"
+        if stopped and not result.history:
+            _signals.say(f"firmware-tools optimise: interrupted ({_signals.first_signal()}) "
+                         "before a generation completed: nothing written")
+            return _signals.EXIT_INTERRUPTED
+        return _finish(args, result, start, start_path, robot, opt, generations, where,
+                       physical, out, history_path, plot_path, pools, stopped)
     finally:
-        executor.close()
-        if bar is not None:
-            bar.close()
-        if rrd is not None:
-            rrd.close()
+        pools.close()
+
+
+def _finish(args: argparse.Namespace, result: OptimiseResult, start: GaitTable,
+            start_path: Path, robot: RobotDescription, opt: Optimiser,
+            generations: int | None, where: str, physical: bool, out: Path,
+            history_path: Path, plot_path: Path, pools: contextlib.ExitStack,
+            stopped: str | None) -> int:
+    """Check the best (unless interrupted), write the gait, its history and Figure 7."""
+    from firmware_tools.cli import _signals
+    from firmware_tools.optimise.executors import make_executor
+    from firmware_tools.optimise.history import write_figure7, write_history
+    from firmware_tools.sim.reference import simulate
+
     best_gait = start.with_waypoints(result.best_waypoints, sync=args.sync)
-    sim_fitness = "grounded" if physical else args.fitness
-    ev = simulate(best_gait, robot, event=args.event, fitness=sim_fitness)
     provenance = {
         "tool": "firmware-tools optimise",
         "version": __version__,
@@ -259,20 +298,44 @@ def run(args: argparse.Namespace) -> int:
         "evaluations": result.evaluations,
         "created": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat(),
     }
-    evaluation = evaluation_record(ev)
-    if physical:
-        from firmware_tools.physics.check import physics_check
+    named = best_gait.with_waypoints(best_gait.waypoints, event=args.event,
+                                     name=args.name or out.stem)
+    evaluation = None
+    log = not args.quiet and not sys.stderr.isatty()  # progress lines, as the search's
+    try:
+        ev = simulate(best_gait, robot, event=args.event,
+                      fitness="grounded" if physical else args.fitness)
+        evaluation = evaluation_record(ev)
+        if physical and not stopped:
+            from firmware_tools.physics.check import physics_check
 
-        named = best_gait.with_waypoints(best_gait.waypoints, event=args.event,
-                                         name=args.name or out.stem)
-        evaluation["physics"] = physics_check(named, robot, cycles=20).to_dict()
-    if args.fitness == "robust" and args.recheck:  # fresh robots it never met, 60 cycles
-        from firmware_tools.physics.robustness import robustness
+            stopped = "the physics check of the best"
+            if log:
+                _signals.say("checking the best on the physics (20 cycles)")
+            evaluation["physics"] = physics_check(named, robot, cycles=20).to_dict()
+            stopped = None
+        if args.fitness == "robust" and args.recheck and not stopped:
+            # fresh robots it never met, 60 cycles
+            from firmware_tools.physics.robustness import robustness
 
-        with make_executor(args.cluster, args.workers) as ex:
+            stopped = "the re-check"
+            ex = pools.enter_context(make_executor(args.cluster, args.workers))
+            if log:
+                _signals.say(f"re-check: the best on {args.recheck} fresh robots "
+                             f"on {ex.describe()}")
             evaluation["robustness"] = robustness(
                 named, robot, cycles=max(20, args.physics_cycles), random=args.recheck,
-                seed=args.seed + 1_000_003, tiny=8, long_cycles=60, executor=ex).to_dict()
+                seed=args.seed + 1_000_003, tiny=8, long_cycles=60, executor=ex,
+                progress=_recheck_progress if log else None).to_dict()
+            stopped = None
+    except KeyboardInterrupt:  # keep the gait, with the evaluation done so far
+        stopped = stopped or "the evaluation of the best"
+    if stopped:
+        last = result.history[-1]
+        provenance["interrupted"] = True
+        provenance["stopped"] = {"signal": _signals.first_signal(), "during": stopped,
+                                 "generation": last.generation,
+                                 "evaluations": result.evaluations}
     gait = best_gait.with_waypoints(
         result.best_waypoints,
         name=args.name or out.stem,
@@ -281,10 +344,18 @@ def run(args: argparse.Namespace) -> int:
         provenance=provenance,
         evaluation=evaluation,
     )
-    gait.save(out)
-    write_history(history_path, result.history)
-    write_figure7(plot_path, result.history,
-                  f"{gait.name}: {args.optimiser}, {args.fitness} fitness, seed {args.seed}")
+    with _signals.holding():  # a signal now waits for the files
+        gait.save(out)
+        write_history(history_path, result.history)
+        write_figure7(plot_path, result.history,
+                      f"{gait.name}: {args.optimiser}, {args.fitness} fitness, seed {args.seed}")
+    if stopped:
+        _signals.say(f"firmware-tools optimise: interrupted ({_signals.first_signal()}) "
+                     f"during {stopped}, generation {last.generation} "
+                     f"({result.evaluations} evaluations): best so far "
+                     f"{result.best_score:+.4f} written to {out} (provenance.interrupted), "
+                     f"{history_path}, {plot_path}")
+        return _signals.EXIT_INTERRUPTED
     if not args.quiet:
         rate = result.evaluations / result.elapsed if result.elapsed > 0 else 0.0
         print(f"{result.evaluations} evaluations in {result.elapsed:.2f} s ({rate:,.1f}/s on "
@@ -292,6 +363,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out}, {history_path}, {plot_path}")
         print(format_evaluation(ev, gait.name))
     return 0
+
+
+def _recheck_progress(done: int, total: int) -> None:
+    from firmware_tools.cli._signals import say
+
+    say(f"re-check: {done}/{total} runs")
 
 
 def _is_cli() -> bool:

@@ -68,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.total = total
             bar.update(done - bar.n)
+        elif not args.json:  # a log: one line per batch of runs
+            print(f"robustness {gait.name}: {done}/{total} runs", file=sys.stderr, flush=True)
 
     with make_executor(args.cluster, args.workers) as ex:
         try:

@@ -4,6 +4,10 @@ A generation is one ask / evaluate / tell. The budget counts evaluated gaits
 (carried-over elites are not re-evaluated, so they cost nothing), and a
 generation that would overrun it is not started: every optimiser gets at most
 the same number of evaluations.
+
+A KeyboardInterrupt (Ctrl-C, or the command line's SIGTERM / SIGHUP) during a run ends
+it with the best found so far: :attr:`OptimiseResult.interrupted` is set, ``history``
+holds the generations that completed.
 """
 
 from __future__ import annotations
@@ -44,6 +48,13 @@ class OptimiseResult:
     evaluations: int
     history: list[GenerationRecord] = field(default_factory=list)
     elapsed: float = 0.0
+    #: Stopped by a KeyboardInterrupt: the best of the generations that completed.
+    interrupted: bool = False
+
+    @property
+    def generations(self) -> int:
+        """Generations completed."""
+        return len(self.history)
 
 
 Scorer = Callable[[np.ndarray], np.ndarray]
@@ -205,33 +216,41 @@ def _run(
 ) -> OptimiseResult:
     t0 = time.perf_counter()
     space = optimiser.space
-    best_w = space.expand(space.start.copy())
-    best = -math.inf
-    evals = 0
+    # (evaluations, best score, its waypoints) in one name: an interrupt between two
+    # assignments cannot pair one generation's count or score with another's gait.
+    reached: tuple[int, float, np.ndarray] = (0, -math.inf, space.expand(space.start.copy()))
     history: list[GenerationRecord] = []
-    while (generations is None or optimiser.generation < generations) and not optimiser.stopped():
-        cands = optimiser.ask()
-        if budget is not None and evals + len(cands) > budget:
-            break
-        gaits = space.expand(cands)
-        scores = score(gaits)
-        pop_scores = optimiser.tell(cands, scores)
-        evals += len(cands)
-        i = int(np.argmax(scores))
-        if scores[i] > best:
-            best, best_w = float(scores[i]), gaits[i].copy()
-        finite = pop_scores[np.isfinite(pop_scores)]
-        rec = GenerationRecord(
-            generation=optimiser.generation,
-            evaluations=evals,
-            sigma=optimiser.sigma,
-            best5=tuple(float(v) for v in np.sort(pop_scores)[::-1][:5]),
-            mean=float(finite.mean()) if finite.size else math.nan,
-            valid_fraction=float(finite.size / pop_scores.size),
-            best_so_far=best,
-            elapsed=time.perf_counter() - t0,
-        )
-        history.append(rec)
-        if on_generation is not None:
-            on_generation(rec)
-    return OptimiseResult(best_w, best, evals, history, time.perf_counter() - t0)
+    interrupted = False
+    try:
+        while ((generations is None or optimiser.generation < generations)
+               and not optimiser.stopped()):
+            cands = optimiser.ask()
+            evals, best, _ = reached
+            if budget is not None and evals + len(cands) > budget:
+                break
+            gaits = space.expand(cands)
+            scores = score(gaits)
+            i = int(np.argmax(scores))
+            if scores[i] > best:
+                reached = (evals + len(cands), float(scores[i]), gaits[i].copy())
+            else:
+                reached = (evals + len(cands), *reached[1:])
+            pop_scores = optimiser.tell(cands, scores)
+            finite = pop_scores[np.isfinite(pop_scores)]
+            rec = GenerationRecord(
+                generation=optimiser.generation,
+                evaluations=reached[0],
+                sigma=optimiser.sigma,
+                best5=tuple(float(v) for v in np.sort(pop_scores)[::-1][:5]),
+                mean=float(finite.mean()) if finite.size else math.nan,
+                valid_fraction=float(finite.size / pop_scores.size),
+                best_so_far=reached[1],
+                elapsed=time.perf_counter() - t0,
+            )
+            history.append(rec)
+            if on_generation is not None:
+                on_generation(rec)
+    except KeyboardInterrupt:  # the best of the evaluations done is the result
+        interrupted = True
+    evals, best, best_w = reached
+    return OptimiseResult(best_w, best, evals, history, time.perf_counter() - t0, interrupted)
