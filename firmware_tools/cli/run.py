@@ -33,7 +33,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "stops at once (damping, then motor mode off). Exit 0 on a complete run or a "
         "controlled stop with every servo's exit acknowledged, 3 on a safety stop, 4 when "
         "the pre-flight refuses (nothing moved), 5 when a servo did not acknowledge its "
-        "exit from motor mode.")
+        "exit from motor mode, 130 on a signal before the run started (nothing moved); "
+        "signals after the robot stopped change nothing.")
     p.add_argument("gait", metavar="NAME|GAIT.yaml",
                    help="an installed gait by name, or a gait file: a path with a folder "
                    "(./FILE) or ending .yaml / .yml")
