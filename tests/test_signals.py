@@ -91,7 +91,9 @@ class Cli:
         for t in self.readers:  # the pipes close when the last process holding them ends
             t.join(HANG)
         assert not any(t.is_alive() for t in self.readers), "a child holds the output open"
-        left = group_members(self.proc.pid)
+        end = time.monotonic() + HANG  # a process may take a moment to end after its parent
+        while (left := group_members(self.proc.pid)) and time.monotonic() < end:
+            time.sleep(0.05)
         assert not left, f"left running: {left}"
         out, err = "".join(self.out), "".join(self.err)
         assert "Traceback" not in err and "Exception ignored" not in err, err
@@ -203,6 +205,20 @@ def test_robustness(spawn, tmp_path, signals):
     press(cli, signals)
     code, out, err = cli.finish()
     assert code == 130 and out == "", err
+
+
+def test_robustness_on_a_local_dask_cluster(spawn, tmp_path):
+    """Ctrl-C twice 0.2 s apart: the cluster's workers print no traceback and are gone."""
+    pytest.importorskip("distributed")
+    cli = spawn(["robustness", "sprint", "--cycles", "2", "--random", "8", "--tiny", "2",
+                 "--long", "4", "--workers", "2", "--cluster", "local"], tmp_path)
+    cli.wait_for("runs")
+    press(cli, ["-SIGINT", 0.2, "-SIGINT"])
+    code, out, err = cli.finish()
+    assert code == 130 and out == "", err
+    # (an exit at once can leave multiprocessing's resource tracker a warning to print
+    # about the cluster's semaphores: it cleans them up)
+    assert "firmware-tools" in err.strip().splitlines()[1], err
 
 
 def _numpy_mapped(pid: int) -> bool:

@@ -21,6 +21,7 @@ stops the pool), and die with their parent, even one killed with SIGKILL (Linux'
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -104,6 +105,7 @@ class DaskExecutor(Executor):
                             "'firmware-tools[cluster]' (or run without --cluster)") from None
         self.retries = retries
         self._cluster: Any = None
+        self._quiet_close = False
         if address == "local":
             n = workers or default_processes()
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
@@ -124,7 +126,13 @@ class DaskExecutor(Executor):
 
     def map(self, fn: Callable[[Any], Any], jobs: Sequence[Any]) -> list[Any]:
         futures = self.client.map(fn, list(jobs), pure=False, retries=self.retries)
-        return self.client.gather(futures)
+        try:
+            return self.client.gather(futures)
+        except BaseException:  # an interrupt: no task left running for nothing
+            self._quiet_close = True
+            with contextlib.suppress(Exception):
+                self.client.cancel(futures)
+            raise
 
     def workers(self) -> int:
         return len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
@@ -134,6 +142,9 @@ class DaskExecutor(Executor):
         return f"{where}, {self.workers()} workers"
 
     def close(self) -> None:
+        if self._quiet_close:  # the gathers cut short end in the client's loop: unheard
+            with contextlib.suppress(Exception):
+                self.client.loop.asyncio_loop.set_exception_handler(lambda loop, ctx: None)
         self.client.close()
         if self._cluster is not None:
             self._cluster.close()
