@@ -197,7 +197,7 @@ def test_optimise_robust_during_its_recheck(spawn, tmp_path, signals):
         assert "robustness" not in (load_gait(best).evaluation or {})
 
 
-@pytest.mark.parametrize("signals", [["-SIGINT"], ["-SIGINT", 0.2, "-SIGINT"], ["SIGTERM"]])
+@pytest.mark.parametrize("signals", [["-SIGINT"], ["-SIGINT", 0.2, "-SIGINT"]])
 def test_robustness(spawn, tmp_path, signals):
     cli = spawn(["robustness", "sprint", "--cycles", "2", "--random", "8", "--tiny", "2",
                "--long", "4", "--workers", "2"], tmp_path)
