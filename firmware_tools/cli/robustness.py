@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
             if bar is not None:
                 bar.close()
     stored = report.to_dict()
-    passed, verdict = gate_verdict(stored, gait, args.min_success)
+    passed, verdict = gate_verdict(stored, gait, args.min_success,
+                                   robot.static_bounds.dynamic)
     if args.json:
         print(json.dumps({"gait": gait.name, **stored,
                           "verdict": {"passed": passed, "line": verdict}}))

@@ -76,6 +76,8 @@ _OPEN_SECTIONS = ("servos", "actuator", "runtime", "randomise", "links", "physic
 #: outside the loaded feet's support. Outside the hash: they judge a physics run, they
 #: do not change what a gait does in the model.
 STATIC_DEFAULTS: dict[str, float] = {"max_flight": 0.02, "max_outside_support": 0.05}
+#: ``physics.walking``: the rule upload's gate applies (static, the default, or dynamic).
+WALKING_RULES = ("static", "dynamic")
 #: The links of a leg the ``links:`` section may weigh, with the geometry field of their
 #: length (the foot has none: its mass sits at the foot sphere's centre).
 LINKS: dict[str, str | None] = {"coxa": "l1", "femur": "l2", "tibia": "l3", "foot": None}
@@ -109,10 +111,19 @@ class LinkMasses:
 
 @dataclass(frozen=True)
 class StaticBounds:
-    """The static-walking rule's bounds (``physics:`` section; fractions of the ticks)."""
+    """The static-walking rule's bounds (``physics:`` section; fractions of the ticks), and
+    which rule upload's gate applies (``physics.walking``)."""
 
     max_flight: float = STATIC_DEFAULTS["max_flight"]
     max_outside_support: float = STATIC_DEFAULTS["max_outside_support"]
+    #: ``static`` (the report's premise, §4: no IMU, so the CG over the support at every
+    #: instant) or ``dynamic`` (a robot that balances otherwise: the gate asks for no fall,
+    #: no fault and 70 % of the model's speed, and not the static rule).
+    walking: str = "static"
+
+    @property
+    def dynamic(self) -> bool:
+        return self.walking == "dynamic"
 
 
 @dataclass(frozen=True)
@@ -311,11 +322,16 @@ def static_bounds_from_dict(data: Any, path: str | Path | None) -> StaticBounds:
     [0, 1] of a physics run's gait ticks; errors name the field."""
     r = Reader(path)
     sec = r.mapping(data, "physics")
-    r.only_keys(sec, STATIC_DEFAULTS, "physics")
+    r.only_keys(sec, (*STATIC_DEFAULTS, "walking"), "physics")
     values = {k: r.number(sec.get(k, default), f"physics.{k}", non_negative=True, lo=0.0,
                           hi=1.0)
               for k, default in STATIC_DEFAULTS.items()}
-    return StaticBounds(**values)
+    walking = sec.get("walking", "static")
+    if walking not in WALKING_RULES:
+        raise r.fail("physics.walking", f"must be one of {', '.join(WALKING_RULES)} (static: "
+                     "the report's premise, the CG over the support at every instant; "
+                     f"dynamic: the robot balances otherwise), got {describe_value(walking)}")
+    return StaticBounds(**values, walking=walking)
 
 
 def links_from_dict(data: Any, path: str | Path | None, robot: RobotDescription) -> LinkMasses:

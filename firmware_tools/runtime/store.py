@@ -181,7 +181,8 @@ class Robustness:
     summary: str  # one line for the user
 
 
-def stored_robustness(gait: GaitTable, command: str = "upload") -> Robustness | None:
+def stored_robustness(gait: GaitTable, command: str = "upload",
+                      dynamic: bool = False) -> Robustness | None:
     """The gait's ``evaluation.robustness`` (written by ``robustness --write`` or an
     ``optimise --fitness robust`` recheck), checked; ``None`` when it has none.
 
@@ -191,13 +192,17 @@ def stored_robustness(gait: GaitTable, command: str = "upload") -> Robustness | 
     rep = (gait.evaluation or {}).get("robustness")
     if rep is None:
         return None
-    return read_robustness(rep, gait, command)
+    return read_robustness(rep, gait, command, dynamic)
 
 
-def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robustness:
+def read_robustness(rep: Any, gait: GaitTable, command: str = "upload",
+                    dynamic: bool = False) -> Robustness:
     """A robustness report (``RobustnessReport.to_dict()``, stored or just made) as the
     gate reads it, checked as :func:`stored_robustness` says; ``command`` is the one
-    whose ``--force`` the refusals name (``upload``, ``run``)."""
+    whose ``--force`` the refusals name (``upload``, ``run``). ``dynamic``: the robot
+    accepts dynamic gaits (``physics.walking: dynamic``), so its success is the report's
+    ``dynamic_success_70`` (no fall or fault, 70 % of the model's speed), not the static
+    rule's."""
     where = str(gait.source) if gait.source else gait.name
     again = robustness_hint(where)
     field = "evaluation.robustness"
@@ -225,6 +230,8 @@ def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robus
         raise UploadRefused(f"{where}: {field}.random.runs: must be a whole number >= 1, got "
                             f"{describe_value(runs)}; make it again: {again}")
     s70, s50 = fraction("success_70"), fraction("success_50")
+    if dynamic:
+        s70 = fraction("dynamic_success_70")
     static = rnd.get("static_failures")
     if isinstance(static, bool) or not isinstance(static, int) or not 0 <= static <= runs:
         what = "missing: the report predates the static-walking rule (SPEC §6c), so its " \
@@ -245,7 +252,8 @@ def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robus
                             f"figures are not this runtime's; make it again: {again} (or "
                             f"{command} --force)")
     parts = [f"random {runs} robots: success {s70:.0%} at 70 % of the model's speed "
-             f"({s50:.0%} at 50 %), {static} static-walking failures"]
+             + ("(the dynamic rule: physics.walking: dynamic)" if dynamic else
+                f"({s50:.0%} at 50 %)") + f", {static} static-walking failures"]
     if _quantiles(rnd.get("speed_quantiles")) or _quantiles(rnd.get(
             "measured_speed_quantiles")):
         parts.append(format_speeds(rnd, event_spec(gait.event).speed_unit))
@@ -265,26 +273,54 @@ def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robus
 
 
 def check_robustness(gait: GaitTable, min_success: float,
-                     command: str = "upload") -> Robustness:
-    """Refuse (:class:`UploadRefused`, one line naming the gait, its figure and the
-    threshold) a gait whose stored report shows less than ``min_success`` of its random
-    robots succeeding, or that has no report at all; the line names ``command --force``."""
+                     command: str = "upload", dynamic: bool = False) -> Robustness:
+    """Refuse (:class:`UploadRefused`, one line naming the gait, the rule that failed, its
+    figures and their bounds, and a fix that can work) a gait whose stored report shows
+    less than ``min_success`` of its random robots succeeding, or that has no report at
+    all; the line names ``command --force``. ``dynamic``: the robot's rule is the dynamic
+    one (``physics.walking: dynamic``)."""
     where = str(gait.source) if gait.source else gait.name
-    rob = stored_robustness(gait, command)
+    rob = stored_robustness(gait, command, dynamic)
     if rob is None:
         raise UploadRefused(
             f"{where}: no robustness report (evaluation.robustness), so it is not shown to walk "
             f"on robots other than the nominal one; make one: "
             f"{robustness_hint(where)} (or {command} --force)")
     if rob.success < min_success:
-        raise UploadRefused(
-            f"{where}: success {rob.success:.0%} of {rob.runs} random robots at 70 % of the "
-            f"model's speed, below the threshold {min_success:.0%} (--min-success); improve "
-            f"it (optimise --fitness robust) or {command} --force")
+        raise UploadRefused(f"{where}: {refusal_reason(gait, rob, min_success, dynamic)}; or "
+                            f"{command} --force")
     return rob
 
 
-def gate_verdict(rep: Any, gait: GaitTable, min_success: float) -> tuple[bool | None, str]:
+def refusal_reason(gait: GaitTable, rob: Robustness, min_success: float,
+                   dynamic: bool) -> str:
+    """Why the gate refuses: the rule that failed, with the report's figures and their
+    bounds, and a fix that can work for it."""
+    rnd = ((gait.evaluation or {}).get("robustness") or {}).get("random") or {}
+    head = (f"success {rob.success:.0%} of {rob.runs} random robots, below the threshold "
+            f"{min_success:.0%} (--min-success)")
+    if dynamic:
+        return (f"{head} under the dynamic rule (no fall or fault, >= 70 % of the model's "
+                f"speed; physics.walking: dynamic): make it walk on more robots: optimise "
+                f"--fitness robust --static ignore --from {gait.name}")
+    static = rnd.get("static_failures")
+    flight, outside = rnd.get("flight_median"), rnd.get("outside_support_median")
+    if isinstance(static, int) and static * 2 >= rob.runs and \
+            isinstance(flight, int | float) and isinstance(outside, int | float):
+        return (f"{head} under the static rule (the report's premise: no IMU): {static} of "
+                f"{rob.runs} break it, median flight {flight:.1%} (bound "
+                f"physics.max_flight) and CG outside the loaded support {outside:.1%} (bound "
+                f"physics.max_outside_support); a two-group gait cannot meet it (a diagonal "
+                f"pair's support is a line): use a crawl (the shipped sprint and rotation, or "
+                f"firmware-tools crawl, then optimise --fitness robust --static graded), or "
+                f"set physics.walking: dynamic for a robot that balances otherwise")
+    return (f"{head} (no fall or fault, static walking, >= 70 % of the model's speed): "
+            f"make it walk on more robots: optimise --fitness robust --static graded "
+            f"--from {gait.name}")
+
+
+def gate_verdict(rep: Any, gait: GaitTable, min_success: float,
+                 dynamic: bool = False) -> tuple[bool | None, str]:
     """Upload's gate on a robustness report, as one verdict line: ``(True, "verdict: PASS
     …")`` when at least ``min_success`` of its random robots walk (no fall or fault,
     statically by the robot's rule, at >= 70 % of the model's speed), ``False`` (FAIL)
@@ -296,7 +332,7 @@ def gate_verdict(rep: Any, gait: GaitTable, min_success: float) -> tuple[bool | 
         return None, ("verdict: NOT JUDGED (exit 0): no random robots (--random 0), and "
                       "upload's gate judges the random set")
     try:
-        rob = read_robustness(rep, gait)
+        rob = read_robustness(rep, gait, dynamic=dynamic)
     except UploadRefused as exc:
         return False, f"verdict: FAIL (exit 1): upload's gate cannot read it: {exc}"
     passed = rob.success >= min_success
@@ -308,10 +344,11 @@ def gate_verdict(rep: Any, gait: GaitTable, min_success: float) -> tuple[bool | 
         measured = (f"; as measured the median robot walks at {m['p50']:.3f} "
                     f"{event_spec(gait.event).speed_unit}"
                     + (f" ({r['p50']:.0%} of the model's)" if r is not None else ""))
+    rule = "dynamic rule" if dynamic else "static walking"
     return passed, (
         f"verdict: {'PASS (exit 0)' if passed else 'FAIL (exit 1)'}: upload's gate: "
-        f"success {rob.success:.0%} of {rob.runs} random robots (no fall or fault, static "
-        f"walking, >= 70 % of the model's speed), {'at least' if passed else 'below'} "
+        f"success {rob.success:.0%} of {rob.runs} random robots (no fall or fault, {rule}, "
+        f">= 70 % of the model's speed), {'at least' if passed else 'below'} "
         f"--min-success {min_success:.0%}; {static} of {rob.runs} break the static-walking "
         f"rule{measured}")
 
@@ -336,7 +373,7 @@ def upload(path: str | Path, robot: RobotDescription, calibration: Calibration,
     with store_lock(store):
         index = read_index(store)
         if min_success is not None:
-            check_robustness(gait, min_success)
+            check_robustness(gait, min_success, dynamic=robot.static_bounds.dynamic)
         for other in index:
             if other != gait.name and other.lower() == gait.name.lower():
                 raise UploadRefused(f"{path}: name {gait.name!r} differs from the installed "
