@@ -22,7 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = command_parser(
         sub, "export",
         description="Encode a gait as fixed point (int16 counts of 1e-4 rad) with its rp mask, "
-        "K, the robot's sha256, a CRC-32 of the table and the servo ids: a C header "
+        "K, the phase structure (leg groups, start waypoints, lift-off rule, motion), the "
+        "robot's sha256, a CRC-32 of the table and the servo ids: a C header "
         "(--format c) or a versioned little-endian binary (--format bin), both described in "
         "docs/HARDWARE.md. With --calibration the table holds servo angles sign*q + offset "
         "and the offsets and signs are included; without, model angles.")
@@ -64,5 +65,6 @@ def run(args: argparse.Namespace) -> int:
         out = atomic_write_bytes(args.out, to_binary(fg))
     angles = "servo angles (calibration applied)" if fg.servo_angles else "model angles"
     print(f"wrote {out}: gait {gait.name!r}, K = {fg.K}, {angles} in int16 counts of "
-          f"{STEP_RAD:g} rad, CRC-32 0x{fg.crc32:08X}, robot sha256 {robot.sha256[:16]}")
+          f"{STEP_RAD:g} rad, phases {gait.phases.describe()} (sync {gait.sync}, motion "
+          f"{gait.motion}), CRC-32 0x{fg.crc32:08X}, robot sha256 {robot.sha256[:16]}")
     return 0

@@ -14,8 +14,13 @@ Encoding (both formats):
   ``raw = sign·q + offset`` (the calibration's offsets, in the same counts, and signs are
   included too, so the firmware can go back to model angles);
 - ``rp`` as K bytes 0/1 and as a mask: bit k set = waypoint k is in support;
+- the phase structure (model/phases.py), the lift-off rule and the motion as the 12-byte
+  phase block: groups G, sync code, motion code, first group on turn, each leg's group
+  (FL, FR, RL, RR), each leg's start waypoint (every export carries it, two-group gaits
+  their default phases);
 - the table CRC is ``zlib.crc32`` over the waypoints as int16 little-endian in the order
-  (leg FL, FR, RL, RR; waypoint 0..K-1; joint q1, q2, q3), followed by the K rp bytes.
+  (leg FL, FR, RL, RR; waypoint 0..K-1; joint q1, q2, q3), then the K rp bytes, then the
+  12 phase-block bytes: what the player plays, not only the angles.
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from firmware_tools import JOINTS, LEGS, __version__
 from firmware_tools.calibration.file import Calibration
 from firmware_tools.io.errors import UserError
 from firmware_tools.model.gait import GaitTable
+from firmware_tools.model.motor import MOTIONS
+from firmware_tools.model.phases import SYNC_CODES
 from firmware_tools.model.robot import RobotDescription
 
 #: One count of the fixed-point angles, radians.
@@ -42,12 +49,17 @@ INT16_MIN, INT16_MAX = -32768, 32767
 MAX_K = 64
 
 MAGIC = b"FTGT"
-BIN_VERSION = 1
+#: Version 2 appends the phase block (version 1 had none); the header is version 1's.
+BIN_VERSION = 2
 FLAG_SERVO_ANGLES = 1  # bit 0: the table holds servo angles (calibration applied)
 FLAG_CALIBRATION = 2  # bit 1: the calibration block (offsets, signs) is present
+# (no flag for the phase block: from version 2 on every file has it)
 #: The binary's fixed header (see docs/HARDWARE.md): little-endian, no padding.
 HEADER = struct.Struct("<4sHHIBBHIIQI32s32s")
 NAME_BYTES = 32
+#: The phase block (see docs/HARDWARE.md): groups, sync, motion, first turn, group[4],
+#: start[4], all uint8.
+PHASES = struct.Struct("<BBBB4B4B")
 
 
 @dataclass(frozen=True)
@@ -65,6 +77,12 @@ class FixedGait:
     servo_id: np.ndarray  # uint16 (4, 3)
     offsets: np.ndarray | None  # int16 (4, 3) counts, with a calibration
     signs: np.ndarray | None  # int8 (4, 3), with a calibration
+    n_groups: int  # G, 2..4: the phase structure's leg groups, numbered in lift-off order
+    sync: int  # the lift-off rule's code (SYNC_CODES: report 0, pair 1, sequence 2)
+    motion: int  # the motion's code (MOTIONS: joints 0, beat 1)
+    first_turn: int  # the group that lifts off first (the sequence rule's turn at start)
+    group: np.ndarray  # uint8 (4,): each leg's group (legs FL, FR, RL, RR)
+    start: np.ndarray  # uint8 (4,): each leg's start waypoint
 
     @property
     def K(self) -> int:  # noqa: N802 - the SPEC's name
@@ -79,10 +97,16 @@ class FixedGait:
     def rp_mask(self) -> int:
         return sum(1 << k for k, v in enumerate(self.rp) if v)
 
+    def phase_bytes(self) -> bytes:
+        """The phase block: G, sync, motion, first turn, group of each leg, start of each."""
+        return PHASES.pack(self.n_groups, self.sync, self.motion, self.first_turn,
+                           *(int(g) for g in self.group), *(int(k) for k in self.start))
+
     def table_bytes(self) -> bytes:
-        """The bytes the table CRC covers: waypoints int16 LE (leg, waypoint, joint), rp bytes."""
+        """The bytes the table CRC covers: waypoints int16 LE (leg, waypoint, joint), rp
+        bytes, the phase block."""
         return (self.waypoints.astype("<i2").tobytes(order="C")
-                + bytes(1 if v else 0 for v in self.rp))
+                + bytes(1 if v else 0 for v in self.rp) + self.phase_bytes())
 
     @property
     def crc32(self) -> int:
@@ -137,8 +161,12 @@ def fixed_gait(gait: GaitTable, robot: RobotDescription,
     channels = tuple(smap.channels)
     chan = np.array([channels.index(ch) for ch, _ in smap.joints], dtype=np.uint8).reshape(4, 3)
     ids = np.array([sid for _, sid in smap.joints], dtype=np.uint16).reshape(4, 3)
+    ph = gait.phases
     return FixedGait(gait.name, gait.event, wp, tuple(bool(v) for v in gait.rp), robot.name,
-                     robot.sha256, channels, chan, ids, offsets, signs)
+                     robot.sha256, channels, chan, ids, offsets, signs,
+                     n_groups=ph.n_groups, sync=SYNC_CODES[gait.sync],
+                     motion=MOTIONS[gait.motion], first_turn=ph.first_turn(gait.rp),
+                     group=ph.group_of.astype(np.uint8), start=ph.start_k.astype(np.uint8))
 
 
 # ----------------------------------------------------------------------------- binary
@@ -146,8 +174,8 @@ def fixed_gait(gait: GaitTable, robot: RobotDescription,
 
 def to_binary(fg: FixedGait) -> bytes:
     """The versioned little-endian binary (layout in docs/HARDWARE.md, "Gaits for firmware"):
-    header, waypoints, rp, servo channels and ids, [offsets, signs], then a CRC-32 of all the
-    bytes before it."""
+    header, waypoints, rp, servo channels and ids, [offsets, signs], the phase block, then a
+    CRC-32 of all the bytes before it."""
     name = fg.name.encode("utf-8")
     if len(name) >= NAME_BYTES:
         raise UserError(f"gait name {fg.name!r} is {len(name)} bytes of UTF-8; the binary "
@@ -158,6 +186,7 @@ def to_binary(fg: FixedGait) -> bytes:
     if fg.servo_angles:
         assert fg.offsets is not None and fg.signs is not None
         body += [fg.offsets.astype("<i2").tobytes(), fg.signs.astype("i1").tobytes()]
+    body.append(fg.phase_bytes())
     payload = b"".join(body)
     total = HEADER.size + len(payload) + 4
     header = HEADER.pack(MAGIC, BIN_VERSION, HEADER.size, total, 4, 3, fg.K, flags, STEP_NRAD,
@@ -196,7 +225,8 @@ def to_c_header(fg: FixedGait, ident: str | None = None) -> str:
         f" * {kind}.",
         " * Arrays are [leg][waypoint][joint]: legs FL, FR, RL, RR; joints q1, q2, q3.",
         f" * {P}_CRC32 = CRC-32 (zlib/IEEE 802.3) over the waypoints as int16 little-endian in",
-        f" * array order, then the {fg.K} rp bytes (0/1). */",
+        f" * array order, then the {fg.K} rp bytes (0/1), then the 12 phase bytes {P}_GROUPS,",
+        f" * {P}_SYNC, {P}_MOTION, {P}_FIRST_TURN, {p}_group[4], {p}_start[4]. */",
         f"#ifndef FIRMWARE_TOOLS_GAIT_{P}_H",
         f"#define FIRMWARE_TOOLS_GAIT_{P}_H",
         "",
@@ -229,6 +259,25 @@ def to_c_header(fg: FixedGait, ident: str | None = None) -> str:
         + _rows(fg.servo_channel, "") + ";",
         f"static const uint16_t {p}_servo_id[{P}_LEGS][{P}_JOINTS] = "
         + _rows(fg.servo_id, "") + ";",
+    ]
+    sync_name = {code: name for name, code in SYNC_CODES.items()}[fg.sync]
+    motion_name = {code: name for name, code in MOTIONS.items()}[fg.motion]
+    lines += [
+        "",
+        "/* The phase structure (docs/HARDWARE.md, \"Gaits for firmware\"; SPEC section 5):",
+        f" * {fg.n_groups} leg groups numbered in lift-off order, {p}_group[leg] = a leg's group,",
+        f" * {p}_start[leg] = its start waypoint (grounded); {P}_FIRST_TURN = the group that",
+        " * lifts off first. The lift-off rule and the motion between waypoints: */",
+        f"#define {P}_GROUPS {fg.n_groups}",
+        *(f"#define {P}_SYNC_{name.upper()} {code}"
+          for name, code in sorted(SYNC_CODES.items(), key=lambda item: item[1])),
+        f"#define {P}_SYNC {P}_SYNC_{sync_name.upper()}",
+        *(f"#define {P}_MOTION_{name.upper()} {code}"
+          for name, code in sorted(MOTIONS.items(), key=lambda item: item[1])),
+        f"#define {P}_MOTION {P}_MOTION_{motion_name.upper()}",
+        f"#define {P}_FIRST_TURN {fg.first_turn}",
+        f"static const uint8_t {p}_group[{P}_LEGS] = " + _rows(fg.group, "") + ";",
+        f"static const uint8_t {p}_start[{P}_LEGS] = " + _rows(fg.start, "") + ";",
     ]
     if fg.servo_angles:
         assert fg.offsets is not None and fg.signs is not None
