@@ -27,8 +27,9 @@ def test_simulate_log_has_a_row_per_step_with_the_simulated_joints(tmp_path, rob
     log = tmp_path / "sim.rrd"
     res = cli("simulate", "sprint", "--log", str(log))
     assert res.returncode == 0, res.stderr
-    steps = []
-    ev = simulate(gait, robot, on_step=lambda s: steps.append((s.n, s.q.copy(), s.events)))
+    steps, grounded = [], []
+    ev = simulate(gait, robot, on_step=lambda s: (steps.append((s.n, s.q.copy(), s.events)),
+                                                  grounded.append(s.grounded.copy())))
     data = read_rrd(log)
     ticks, vals = scalar_series(data["/joints/RL/q2/setpoint"])
     assert list(ticks) == [n for n, _, _ in steps] and len(ticks) == ev.steps
@@ -40,6 +41,21 @@ def test_simulate_log_has_a_row_per_step_with_the_simulated_joints(tmp_path, rob
     texts = [t for _, t in text_log(data["/events"])]
     expected = [e.describe() for _, _, evs in steps for e in evs if e.kind != "advance"]
     assert texts[:-1] == expected and texts[-1] == "valid cycle"
+    # the report's two diagonal groups: which one is in the air, step by step
+    from firmware_tools.recording.rerun import text_document
+
+    assert text_document(data["/gait/phases"]).splitlines()[0] == "phases: [FL, RR] -> [FR, RL]"
+    ticks, air = scalar_series(data["/gait/in_air"])
+    assert list(ticks) == [n for n, _, _ in steps]
+    diagonal = {0: 0, 3: 0, 1: 1, 2: 1}  # FL, RR: A; FR, RL: B
+    expected_air = [sorted({diagonal[i] for i in range(4) if not g[i]}) or [-1]
+                    for g in grounded]
+    assert all(len(a) == 1 for a in expected_air)  # one group at a time
+    np.testing.assert_array_equal(air, [a[0] for a in expected_air])
+    assert set(air) == {-1.0, 0.0, 1.0}
+    for i, leg in enumerate(("FL", "FR", "RL", "RR")):
+        np.testing.assert_array_equal(scalar_series(data[f"/gait/grounded/{leg}"])[1],
+                                      [float(g[i]) for g in grounded])
 
 
 def test_optimise_log_has_the_best_five_per_generation(tmp_path):

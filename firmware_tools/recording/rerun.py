@@ -19,9 +19,14 @@ Timelines: ``time`` (seconds, a duration: the whole run, from the pre-flight on)
   (feet loaded, 0-4), ``contact/force/{LEG}`` (the floor's normal force on each foot,
   N), ``contact/loaded/{LEG}`` (1 loaded, 0 not), ``stability/loaded_support`` (the CG's
   signed distance to the loaded feet's support, m, negative inside; none with no foot
-  loaded), ``world/support/polygon`` (the loaded feet's outline on the floor) and
-  ``world/support/cg`` (the CG's ground projection: red outside the support by more
-  than d_zs, or in flight);
+  loaded), ``world/support/polygon`` (the loaded feet's outline on the floor, a closed
+  line strip in world coordinates) and ``world/support/cg`` (the CG's ground
+  projection), both green with the CG inside or within d_zs of it, red outside by more
+  than d_zs or in flight;
+- ``gait/phases`` (static text: the gait's leg groups in lift-off order, their labels
+  and its lift-off rule), ``gait/in_air`` (per gait tick, the group with a leg in the
+  air: 0 = A, 1 = B, ..., -1 with four feet down; the engine lifts one group at a time)
+  and ``gait/grounded/{LEG}`` (1 grounded, 0 in swing: the engine's support);
 - ``events`` text log: the start-pose move, lift-off, touch-down, cycle ends, the
   stop, faults;
 - ``optimiser/best/{1..5}``, ``optimiser/mean`` on the ``generation`` timeline.
@@ -53,6 +58,7 @@ import numpy as np
 from firmware_tools import JOINTS, LEGS
 from firmware_tools.model import kinematics
 from firmware_tools.model.fitness import support_distance
+from firmware_tools.model.phases import REPORT_GROUPS, Phases
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.recording.layout import optimiser_blueprint, run_blueprint
 
@@ -153,6 +159,9 @@ def analytics_off_env(env: Mapping[str, str] | None = None,
 
 
 GROUNDED = np.array([40, 180, 70, 255], dtype=np.uint8)
+# the CG on the floor and the loaded feet's outline: inside (or within d_zs), outside
+INSIDE = np.array([40, 200, 80, 255], dtype=np.uint8)
+OUTSIDE = np.array([230, 30, 30, 255], dtype=np.uint8)
 SWING = np.array([240, 140, 30, 255], dtype=np.uint8)
 # q1, q2, q3 in every leg's plot: feedback in these, setpoints darker and thinner
 JOINT_COLORS = [np.array(c, dtype=np.uint8) for c in
@@ -222,6 +231,33 @@ def integrate_body(feet: np.ndarray, grounded: np.ndarray, r_e: float,
     return out, (x, y, yaw)
 
 
+def gait_phases(gait: object) -> Phases:
+    """The phase structure a recording labels its groups by: the gait's, or the report's
+    two diagonal groups for an object without one."""
+    phases = getattr(gait, "phases", None)
+    return phases if isinstance(phases, Phases) else Phases(REPORT_GROUPS, (0, 0))
+
+
+def phases_text(phases: Phases, sync: str | None = None) -> str:
+    """The ``gait/phases`` document: the structure on its first line (``phases: [FL, RR]
+    -> [FR, RL]``), then each group's label and legs and what ``gait/in_air`` holds."""
+    labels = ", ".join(f"{phases.label(g)} [{phases.names(g)}]" for g in range(phases.n_groups))
+    values = ", ".join(f"{g} = {phases.label(g)}" for g in range(phases.n_groups))
+    lines = [f"phases: {phases.describe()}", f"groups (lift-off order): {labels}",
+             f"gait/in_air: {values}, -1 = four feet down"]
+    if sync:
+        lines.append(f"lift-off rule: {sync}")
+    return "\n".join(lines)
+
+
+def in_air_groups(grounded: np.ndarray, group_of: np.ndarray) -> np.ndarray:
+    """Per row of ``grounded`` (N, 4): the group with a leg in the air, -1 for none (with
+    more than one, which the engine's lift-off rules never allow, the first)."""
+    air = ~np.asarray(grounded, dtype=bool)
+    groups = np.where(air, np.asarray(group_of)[None, :], np.iinfo(np.int64).max).min(axis=1)
+    return np.where(air.any(axis=1), groups, -1)
+
+
 def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
     """Quaternions (x, y, z, w) of rotations by ``yaw`` about z."""
     q = np.zeros((len(yaw), 4))
@@ -244,6 +280,8 @@ class RunRecorder:
         self.path = Path(path)
         self.robot = robot
         self.with_feedback = with_feedback
+        self.phases = gait_phases(gait)
+        self._group_of = self.phases.group_of
         self.rec = open_stream(path, f"{getattr(gait, 'name', 'gait')}",
                                run_blueprint(with_feedback, physics=physics))
         self._buf: list[tuple] = []
@@ -269,6 +307,15 @@ class RunRecorder:
         body = [m[0], m[1], m[3], m[2], m[0]]  # FL, FR, RR, RL: the hip mounts
         rec.log("robot/body", rr.LineStrips3D([body], colors=[[120, 120, 200, 255]]),
                 static=True)
+        ph = self.phases
+        rec.log("gait/phases", rr.TextDocument(phases_text(ph, getattr(gait, "sync", None))),
+                static=True)
+        rec.log("gait/in_air", rr.SeriesLines(names="group in the air: " + ", ".join(
+            f"{g} {ph.label(g)} [{ph.names(g)}]" for g in range(ph.n_groups)) + "; -1 none",
+            widths=[2.0]), static=True)
+        for leg in LEGS:
+            rec.log(f"gait/grounded/{leg}", rr.SeriesLines(names=f"{leg} grounded (engine)"),
+                    static=True)
         for leg in LEGS:
             for j, color in zip(JOINTS, JOINT_COLORS, strict=True):
                 rec.log(f"joints/{leg}/{j}/setpoint", rr.SeriesLines(
@@ -514,6 +561,11 @@ class RunRecorder:
                          columns=rr.LineStrips3D.columns(strips=strips).partition([1] * n))
         rec.send_columns("stability/distance", indexes=idx, columns=rr.Scalars.columns(
             scalars=np.where(np.isfinite(dist), dist, np.nan)))
+        rec.send_columns("gait/in_air", indexes=idx, columns=rr.Scalars.columns(
+            scalars=in_air_groups(grounded, self._group_of).astype(float)))
+        for i, leg in enumerate(LEGS):
+            rec.send_columns(f"gait/grounded/{leg}", indexes=idx, columns=rr.Scalars.columns(
+                scalars=grounded[:, i].astype(float)))
         # the body in the world: MuJoCo's pose on the physics, else the model's
         worlds = [b[5] for b in batch]
         if all(w is not None for w in worlds):
@@ -551,13 +603,13 @@ class RunRecorder:
         for r in rows:
             strip = _support_strip(r[3], r[1])
             strips.append(strip * [1.0, 1.0, 0.0] if len(strip) else strip)
-        rec.send_columns("world/support/polygon", indexes=idx,
-                         columns=rr.LineStrips3D.columns(strips=strips).partition([1] * n))
-        cg = np.array([r[4] for r in rows]) * [1.0, 1.0, 0.0]
         out = ~(dist <= self.robot.d_zs)  # outside, or no foot loaded (inf)
+        colors = np.where(out[:, None], OUTSIDE, INSIDE)
+        rec.send_columns("world/support/polygon", indexes=idx, columns=rr.LineStrips3D.columns(
+            strips=strips, colors=colors).partition([1] * n))
+        cg = np.array([r[4] for r in rows]) * [1.0, 1.0, 0.0]
         rec.send_columns("world/support/cg", indexes=idx, columns=rr.Points3D.columns(
-            positions=cg, radii=np.full(n, 0.006),
-            colors=np.where(out[:, None], [230, 30, 30, 255], [40, 200, 80, 255])))
+            positions=cg, radii=np.full(n, 0.006), colors=colors))
 
 
 def _support_strip(feet: np.ndarray, grounded: np.ndarray) -> np.ndarray:
@@ -675,6 +727,16 @@ def text_log(batches: list) -> list[tuple[float, str]]:
         for t, txt in zip(times, texts, strict=True):
             out.append((t / 1e9, txt[0] if isinstance(txt, list) else txt))
     return sorted(out, key=lambda x: x[0])
+
+
+def text_document(batches: list) -> str | None:
+    """The text of a (static) text-document entity such as ``gait/phases``, or None."""
+    for rb in batches:
+        names = rb.schema.names
+        if "TextDocument:text" in names and rb.num_rows:
+            v = rb.column(names.index("TextDocument:text")).to_pylist()[-1]
+            return v[0] if isinstance(v, list) else v
+    return None
 
 
 def blueprint_views(path: str | Path) -> list[str]:
