@@ -118,7 +118,7 @@ def test_replay_web_binds_to_localhost_only(tmp_path):
 
 
 def test_every_recording_carries_its_layout(tmp_path):
-    from firmware_tools.recording.layout import ROBOT_VIEW, TORQUE_VIEW
+    from firmware_tools.recording.layout import GAIT_VIEW, ROBOT_VIEW, SUPPORT_VIEW, TORQUE_VIEW
     from firmware_tools.recording.rerun import blueprint_views
 
     sim = tmp_path / "sim.rrd"
@@ -126,6 +126,7 @@ def test_every_recording_carries_its_layout(tmp_path):
     views = blueprint_views(sim)
     assert ROBOT_VIEW in views and "events" in views and "stability distance (m)" in views
     assert TORQUE_VIEW not in views  # torques only on the physics
+    assert SUPPORT_VIEW in views and GAIT_VIEW in views  # the support from above, the phases
     for leg in ("FL", "FR", "RL", "RR"):  # one plot per leg, its three joints together
         assert f"{leg} joints: q1 q2 q3 setpoint (rad)" in views
     opt = tmp_path / "opt.rrd"
@@ -135,7 +136,7 @@ def test_every_recording_carries_its_layout(tmp_path):
     assert res.returncode == 0, res.stderr
     assert blueprint_views(opt) == ["score per generation: best so far, best 5, mean"]
     out = cli("replay", str(sim), "--summary").stdout
-    assert "layout: 7 views (FL joints" in out
+    assert "layout: 9 views (FL joints" in out
 
 
 # ------------------------------------------------- the whole run, in the world frame
@@ -399,6 +400,98 @@ def test_physics_log_shows_where_it_flies(tmp_path, robot):
     assert len(strips) == summary.ticks
     _, cg = component_series(data["/world/support/cg"], "Points3D:positions")
     assert np.allclose(np.array([c[0] for c in cg])[:, 2], 0.0)
+
+
+def test_physics_log_of_a_crawl_shows_the_group_in_the_air_and_the_support(tmp_path, robot,
+                                                                           monkeypatch):
+    """A crawl (four one-leg groups) on the physics: per gait tick the group in the air as
+    the engine's events say, and the loaded feet's outline and the CG on the floor as the
+    support sampler measured them, coloured by its distance."""
+    from firmware_tools import LEGS
+    from firmware_tools.model.templates import crawl_gait
+    from firmware_tools.physics import support as support_mod
+    from firmware_tools.recording.layout import PHYSICS_SUPPORT_VIEW
+    from firmware_tools.recording.rerun import (
+        INSIDE,
+        OUTSIDE,
+        blueprint_views,
+        component_series,
+        text_document,
+    )
+
+    gait = crawl_gait(robot, "sprint")
+    assert gait.phases.n_groups == 4
+    sampled = []  # the sampler's own values each gait tick: (last, feet (4, 3), CG (3,))
+    sample = support_mod.SupportSampler.sample
+
+    def watched(self, count=True):
+        sample(self, count)
+        sampled.append((self.last.copy(), np.array(self.d.site_xpos[self.pm.foot_sites]),
+                        np.array(self.d.subtree_com[0])))
+
+    monkeypatch.setattr(support_mod.SupportSampler, "sample", watched)
+    log = tmp_path / "crawl.rrd"
+    res, summary = _physics_log(log, robot, gait, cycles=1)
+    assert summary.cycles >= 1 and not res.fell
+    assert len(sampled) == summary.ticks
+    data = read_rrd(log)
+    assert PHYSICS_SUPPORT_VIEW in blueprint_views(log)
+    doc = text_document(data["/gait/phases"]).splitlines()
+    assert doc[0] == "phases: [RL] -> [FL] -> [RR] -> [FR]" and "lift-off rule: sequence" in doc
+    # the group in the air, from the run's lift-offs and touch-downs (by tick)
+    down = np.ones(4, dtype=bool)
+    group = gait.phases.group_of
+    expected = []
+    by_tick: dict[int, list] = {}
+    for tick, e in summary.events:
+        by_tick.setdefault(tick, []).append(e)
+    for tick in range(1, summary.ticks + 1):
+        for e in by_tick.get(tick, []):
+            if e.kind in ("lift-off", "touch-down"):
+                down[e.leg] = e.kind == "touch-down"
+        assert (~down).sum() <= 1  # a crawl: one leg in the air at a time
+        expected.append(float(group[~down][0]) if not down.all() else -1.0)
+    ticks, air = scalar_series(data["/gait/in_air"])
+    assert list(ticks) == list(range(1, summary.ticks + 1))
+    np.testing.assert_array_equal(air, expected)
+    lifted = [g for i, g in enumerate(air) if g >= 0 and (i == 0 or air[i - 1] != g)]
+    assert lifted[:4] == [0.0, 1.0, 2.0, 3.0]  # A, B, C, D: the lift-off order
+    for i, leg in enumerate(LEGS):
+        _, flags = scalar_series(data[f"/gait/grounded/{leg}"])
+        np.testing.assert_array_equal(flags == 0.0, air == group[i])
+    # the CG's signed distance: the sampler's, tick for tick
+    _, dist = scalar_series(data["/stability/loaded_support"])
+    want = np.array([s[0][1] for s in sampled])
+    assert np.all(np.isfinite(want))  # a crawl never flies
+    np.testing.assert_allclose(dist, want, rtol=0, atol=1e-9)
+    # the loaded feet's outline on the floor, closed, through the loaded feet (float32)
+    _, strips = component_series(data["/world/support/polygon"], "LineStrips3D:strips")
+    _, colors = component_series(data["/world/support/polygon"], "LineStrips3D:colors")
+    _, cg = component_series(data["/world/support/cg"], "Points3D:positions")
+    _, cg_colors = component_series(data["/world/support/cg"], "Points3D:colors")
+    assert len(strips) == len(cg) == len(colors) == len(cg_colors) == summary.ticks
+    counts = []
+    for (last, feet, com), strip, (c,), color, color_cg in zip(sampled, strips, cg, colors,
+                                                               cg_colors, strict=True):
+        loaded = last[2:6] > 0.5
+        n = int(loaded.sum())
+        counts.append(n)
+        pts = np.array(strip[0], dtype=float).reshape(-1, 3)
+        assert np.all(pts[:, 2] == 0.0)
+        if n >= 3:
+            assert len(pts) == n + 1 and np.array_equal(pts[0], pts[-1])
+            pts = pts[:-1]
+        assert len(pts) == n
+        np.testing.assert_allclose(np.sort(pts[:, :2], axis=0),
+                                   np.sort(feet[loaded, :2], axis=0), atol=1e-6)
+        np.testing.assert_allclose(c, [com[0], com[1], 0.0], atol=1e-6)
+        outside = last[1] > robot.d_zs
+        rgba = (OUTSIDE if outside else INSIDE).tolist()
+        packed = int.from_bytes(bytes(rgba), "big")  # rerun stores 0xRRGGBBAA
+        assert color[0] == packed and color_cg[0] == packed
+    assert {3, 4} <= set(counts)  # three feet down while a leg swings, four between
+    outside = want > robot.d_zs
+    assert outside.any() and (~outside).any()  # both colours are in the file
 
 
 @pytest.mark.parametrize("display", [None, ":999"])
