@@ -79,6 +79,12 @@ def test_replay_summary_lists_entities_and_events(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "/joints/FL/q1/setpoint" in res.stdout and "rows" in res.stdout
     assert "time span 0.005 s" in res.stdout and "touch-down" in res.stdout
+    m = re.search(r"^phases: \[FL, RR\] -> \[FR, RL\]; in the air \(gait ticks\): "
+                  r"A (\d+), B (\d+), none (\d+)$", res.stdout, re.M)
+    assert m, res.stdout
+    rows = int(re.search(r"/gait/in_air +(\d+) rows", res.stdout).group(1))
+    # every gait tick counted once (the entity's rows: those, and the static series name)
+    assert sum(map(int, m.groups())) == rows - 1 and min(map(int, m.groups())) > 0
     bad = tmp_path / "bad.rrd"
     bad.write_bytes(b"not an rrd")
     res = cli("replay", str(bad), "--summary")

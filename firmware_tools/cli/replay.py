@@ -130,7 +130,13 @@ def _bind_problem(port: int) -> str | None:
 
 
 def summary(path: Path) -> str:
-    from firmware_tools.recording.rerun import blueprint_views, read_rrd, text_log
+    from firmware_tools.recording.rerun import (
+        blueprint_views,
+        read_rrd,
+        scalar_series,
+        text_document,
+        text_log,
+    )
 
     data = read_rrd(path)
     lines = [f"{path}:"]
@@ -147,10 +153,31 @@ def summary(path: Path) -> str:
         lines.append(f"time span {t_lo:.3f} s .. {t_hi:.3f} s")
     views = blueprint_views(path)
     lines.append(f"layout: {len(views)} views" + (f" ({'; '.join(views)})" if views else ""))
+    phases = text_document(data.get("/gait/phases", []))
+    if phases:
+        lines.append(phases.splitlines()[0] + _in_air_counts(
+            scalar_series(data.get("/gait/in_air", []))[1], phases))
     events = text_log(data.get("/events", []))
     lines.append(f"events ({len(events)}):")
     lines += [f"  {t:9.3f} s  {text}" for t, text in events]
     return "\n".join(lines)
+
+
+def _in_air_counts(in_air: object, phases: str) -> str:
+    """``; in the air (gait ticks): A 60, B 60, none 12`` from the ``gait/in_air`` series
+    (group indices, -1 none), labelled as the ``gait/phases`` document's key says."""
+    import re
+
+    import numpy as np
+
+    values = np.asarray(in_air, dtype=float)
+    key = next((ln for ln in phases.splitlines() if ln.startswith("gait/in_air:")), "")
+    labels = re.findall(r"(?<![-\d])(\d+) = ([A-Z])\b", key)
+    if not len(values) or not labels:
+        return ""
+    counts = [f"{lab} {int(np.sum(values == int(g)))}" for g, lab in labels]
+    return "; in the air (gait ticks): " + ", ".join([*counts,
+                                                       f"none {int(np.sum(values < 0))}"])
 
 
 def _rerun() -> str:
