@@ -173,6 +173,42 @@ def test_the_shipped_gaits_are_refused_for_breaking_the_static_rule(setup):
                 "the model's speed, below the threshold 70% (--min-success)")
 
 
+def test_a_static_refusal_names_the_rule_its_figures_and_a_fix(setup):
+    """The shipped hopping gaits break the static rule on every robot: the refusal says
+    which rule, with the report's figures and bounds, and a fix that can work."""
+    from firmware_tools.model.gait import load_gait
+
+    rnd = load_gait(GAITS / "sprint.yaml").evaluation["robustness"]["random"]
+    refused(setup, GAITS / "sprint.yaml",
+            f"under the static rule (the report's premise: no IMU): {rnd['static_failures']} "
+            f"of {rnd['runs']} break it, median flight {rnd['flight_median']:.1%} (bound "
+            "physics.max_flight) and CG outside the loaded support "
+            f"{rnd['outside_support_median']:.1%} (bound physics.max_outside_support)")
+    refused(setup, GAITS / "sprint.yaml", "use a crawl")
+
+
+def test_a_robot_that_walks_dynamically_is_gated_by_the_dynamic_rule(setup, robot):
+    """``physics.walking: dynamic`` (outside the robot's hash): the gate counts the
+    report's dynamic success (no fall or fault, 70 % of the model's speed)."""
+    from firmware_tools.model.gait import load_gait
+
+    tmp, cal, store = setup
+    text = (GAITS / "robot.yaml").read_text()
+    (tmp / "dyn.yaml").write_text(text + "physics:\n  walking: dynamic\n")
+    rnd = load_gait(GAITS / "sprint.yaml").evaluation["robustness"]["random"]
+    assert rnd["success_70"] < 0.7 <= rnd["dynamic_success_70"]
+    res = cli("upload", str(GAITS / "sprint.yaml"), "--robot", str(tmp / "dyn.yaml"),
+              "--calibration", str(cal), "--store", str(store))
+    assert res.returncode == 0, res.stderr
+    assert f"success {rnd['dynamic_success_70']:.0%} at 70 % of the model's speed (the " \
+        "dynamic rule: physics.walking: dynamic)" in res.stdout
+    (tmp / "bad.yaml").write_text(text + "physics:\n  walking: sometimes\n")
+    res = cli("upload", str(GAITS / "sprint.yaml"), "--robot", str(tmp / "bad.yaml"),
+              "--calibration", str(cal), "--store", str(store))
+    assert res.returncode == 2 and "physics.walking: must be one of static, dynamic" in \
+        res.stderr
+
+
 def test_refuses_a_gait_below_the_success_threshold_naming_figure_and_threshold(setup, robot):
     path = with_report(setup[0], robot, success=0.625)
     refused(setup, path, "success 62% of 8 random robots at 70 % of the model's speed, below "

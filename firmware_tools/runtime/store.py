@@ -297,8 +297,8 @@ def refusal_reason(gait: GaitTable, rob: Robustness, min_success: float,
     """Why the gate refuses: the rule that failed, with the report's figures and their
     bounds, and a fix that can work for it."""
     rnd = ((gait.evaluation or {}).get("robustness") or {}).get("random") or {}
-    head = (f"success {rob.success:.0%} of {rob.runs} random robots, below the threshold "
-            f"{min_success:.0%} (--min-success)")
+    head = (f"success {rob.success:.0%} of {rob.runs} random robots at 70 % of the model's "
+            f"speed, below the threshold {min_success:.0%} (--min-success)")
     if dynamic:
         return (f"{head} under the dynamic rule (no fall or fault, >= 70 % of the model's "
                 f"speed; physics.walking: dynamic): make it walk on more robots: optimise "
