@@ -69,7 +69,8 @@ def make(robot, event: str, p: dict):  # noqa: ANN201
                       order=p["order"], shape=shape, hover=p["hover"])
 
 
-def evaluate(robot, event: str, p: dict, robots: list, cycles: int) -> dict:
+def evaluate(robot, event: str, p: dict, robots: list, cycles: int,
+             tighten: float = 1.0) -> dict:
     try:
         gait = make(robot, event, p)
     except (IKError, ValueError):
@@ -83,8 +84,8 @@ def evaluate(robot, event: str, p: dict, robots: list, cycles: int) -> dict:
         r = fast_check(gait, robot, cycles=cycles, perturbation=pert, feasibility=False)
         ok = not r.fell and r.reason is None and math.isfinite(r.ratio) and r.ratio >= 0.7
         g = 1.0 if ok else 0.0
-        for fig, bound in ((r.flight, b.max_flight), (r.outside_support,
-                                                      b.max_outside_support)):
+        for fig, bound in ((r.flight, b.max_flight * tighten),
+                           (r.outside_support, b.max_outside_support * tighten)):
             if math.isfinite(fig) and fig > bound:
                 g *= (bound / fig) ** 2
         passed += int(ok and r.static_ok)
@@ -103,6 +104,9 @@ def main() -> int:
     ap.add_argument("--cycles", type=int, default=4)
     ap.add_argument("--seed", type=int, default=101, help="training seed (not 7919)")
     ap.add_argument("--start", help="JSON of a start point's parameters")
+    ap.add_argument("--tighten", type=float, default=1.0,
+                    help="score against the static bounds times this (0.5: half the rule's "
+                    "flight and CG-outside fractions, a margin for robots not searched on)")
     ap.add_argument("--out", required=True)
     ap.add_argument("--log", help="JSON lines of every candidate")
     args = ap.parse_args()
@@ -118,7 +122,8 @@ def main() -> int:
         order = ORDERS[args.event].index(tuple(s["order"]))
     else:
         x, order = np.full(dims, 0.5), 0
-    best = evaluate(robot, args.event, decode(args.event, x, order), robots, args.cycles)
+    best = evaluate(robot, args.event, decode(args.event, x, order), robots, args.cycles,
+                    args.tighten)
     log = open(args.log, "a") if args.log else None  # noqa: SIM115
     step, n, t0 = 0.15, 1, time.perf_counter()
     while n + 4 <= args.budget:
@@ -127,7 +132,7 @@ def main() -> int:
             y = np.clip(x + rng.normal(0, step, dims), 0, 1)
             o = order if rng.random() > 0.15 else int(rng.integers(len(ORDERS[args.event])))
             p = decode(args.event, y, o)
-            res = evaluate(robot, args.event, p, robots, args.cycles)
+            res = evaluate(robot, args.event, p, robots, args.cycles, args.tighten)
             n += 1
             if log:
                 log.write(json.dumps({**p, **res}) + "\n")
@@ -142,6 +147,7 @@ def main() -> int:
     prov = dict(gait.provenance)
     prov["search"] = {"tool": "benchmarks/crawl_template_search.py", "seed": args.seed,
                       "robots": args.robots, "cycles": args.cycles, "budget": args.budget,
+                      "tighten": args.tighten,
                       "candidates": n, "best": best,
                       "command": " ".join(["python", *sys.argv])}
     gait = gait.with_waypoints(gait.waypoints, name=Path(args.out).stem, provenance=prov)

@@ -81,6 +81,8 @@ class PhysicsResult:
     flight: float = math.nan
     outside_support: float = math.nan
     longest_flight: float = math.nan  # s
+    #: How far (m) the CG stays inside the loaded support on 95 % of the ticks.
+    static_margin: float = math.nan
     static_ok: bool = True
     static_reason: str | None = None
 
@@ -114,9 +116,11 @@ class PhysicsResult:
             return "static walking: not measured (the run never reached the gait)"
         feet = " / ".join(f"{getattr(self, f'loaded_{k}'):.1%}" for k in range(5))
         verdict = "ok" if self.static_ok else f"FAILED: {self.static_reason}"
+        margin = (f"; the CG {self.static_margin * 1000:+.1f} mm inside it on 95 % of the "
+                  "ticks" if math.isfinite(self.static_margin) else "")
         return (f"static walking: 0 / 1 / 2 / 3 / 4 feet loaded {feet} of the gait's ticks; "
                 f"flight {self.flight:.1%} (longest {self.longest_flight * 1000:.0f} ms), CG "
-                f"outside the loaded support {self.outside_support:.1%}: {verdict}")
+                f"outside the loaded support {self.outside_support:.1%}{margin}: {verdict}")
 
 
 def physics_verdict(r: PhysicsResult, bounds: StaticBounds) -> tuple[bool, str]:

@@ -114,6 +114,7 @@ def _static(res: list[PhysicsResult]) -> dict[str, Any]:
     return {"static_failures": int(sum(not r.static_ok for r in res)),
             "flight_median": agg(np.median, "flight"),
             "outside_support_median": agg(np.median, "outside_support"),
+            "static_margin_median": agg(np.median, "static_margin"),
             "longest_flight": agg(max, "longest_flight")}
 
 

@@ -49,7 +49,10 @@ L_SIZE = 6
 
 #: The PhysicsResult fields this module fills (NaN when not measured).
 RESULT_FIELDS = ("loaded_0", "loaded_1", "loaded_2", "loaded_3", "loaded_4", "flight",
-                 "outside_support", "longest_flight")
+                 "outside_support", "longest_flight", "static_margin")
+#: The static margin of a run: how far inside the loaded feet's support the CG stays on
+#: all but this fraction of its ticks (the rule lets ``max_outside_support``, 5 %, out).
+MARGIN_QUANTILE = 0.05
 
 
 @jitable
@@ -240,6 +243,7 @@ class SupportSampler:
         self._foot_of = foot_index(pm)
         self._f6 = np.zeros(6)
         self._update = update or support_update
+        self._dist: list[float] = []
 
     def sample(self, count: bool = True) -> None:
         """This tick's loaded feet and CG distance (:attr:`last`, :attr:`forces`); added
@@ -248,6 +252,8 @@ class SupportSampler:
         foot_forces(self.pm, d, self.forces, self._foot_of, self._f6)
         self._update(self.s, self.last, self.forces, d.site_xpos, self.pm.foot_sites,
                      d.subtree_com[0], self.threshold, self.d_zs, count)
+        if count:
+            self._dist.append(float(self.last[L_DIST]))
 
     @property
     def loaded(self) -> np.ndarray:
@@ -255,7 +261,9 @@ class SupportSampler:
         return self.last[L_FOOT:L_FOOT + 4] > 0.5
 
     def result_fields(self, period: float) -> dict[str, float]:
-        return support_fields(self.s, period)
+        out = support_fields(self.s, period)
+        out["static_margin"] = static_margin(self._dist)
+        return out
 
 
 def support_fields(s: np.ndarray, period: float) -> dict[str, float]:
@@ -268,7 +276,20 @@ def support_fields(s: np.ndarray, period: float) -> dict[str, float]:
     out["flight"] = out["loaded_0"]
     out["outside_support"] = float(s[S_OUTSIDE]) / n
     out["longest_flight"] = float(s[S_LONGEST]) * period
+    out["static_margin"] = math.nan  # from the ticks' distances (SupportSampler)
     return out
+
+
+def static_margin(distances: list[float]) -> float:
+    """How far (m) the CG stays inside the loaded feet's support on all but
+    :data:`MARGIN_QUANTILE` of the ticks: minus the 95th percentile of the signed distance
+    (negative when it is outside more often than that; -inf with no foot loaded that
+    often; NaN with no tick)."""
+    if not distances:
+        return math.nan
+    d = np.array(distances)
+    k = int(math.ceil((1.0 - MARGIN_QUANTILE) * len(d))) - 1  # the order statistic
+    return float(-np.partition(d, k)[k])
 
 
 def static_verdict(flight: float, outside: float, max_flight: float,
