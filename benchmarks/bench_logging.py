@@ -29,7 +29,7 @@ RATE = 500.0
 
 
 def trajectory(robot, n):
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     w = gait.waypoints
     t = np.linspace(0, 1, n)[:, None, None]
     q = w[None, :, 0] * (1 - t) + w[None, :, 1] * t
@@ -100,7 +100,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=4.0)
     args = ap.parse_args()
     robot = load_robot()
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     print(f"machine: {machine()}")
     results = {}
     for name, make in (("batched (RunRecorder)", lambda p: RunRecorder(p, robot, gait, RATE)),

@@ -364,7 +364,7 @@ def model_vs_physics() -> None:
     for event in ("sprint", "rotation"):
         start = load_gait(GAITS / f"trot-{event}.yaml", robot)
         rows.append((f"trot-{event}", start))
-        rows.append((f"{event} (shipped)", load_gait(GAITS / f"{event}.yaml",
+        rows.append((f"{event} (shipped)", load_gait(GAITS / f"{event}-dynamic.yaml",
                                                      robot)))
         for fitness in ("report", "grounded"):
             space = SearchSpace(start.waypoints, robot.q_min_array, robot.q_max_array)
@@ -397,7 +397,7 @@ def robust_figures() -> None:
     from firmware_tools.physics.robustness import robustness
 
     robot = load_robot()
-    sprint = load_gait(GAITS / "sprint.yaml", robot)
+    sprint = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     t0 = time.perf_counter()
     physics_check(sprint, robot, cycles=20)
     single = time.perf_counter() - t0

@@ -63,7 +63,7 @@ def baseline(rate: float, seconds: float) -> tuple[float, list[float]]:
 
 def run_rate(rate: int, seconds: float):
     robot = robot_with(CHANNELS[rate])
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     mounting = random_mounting(np.random.default_rng(3), robot)
     with EmulatedRobot(robot.servo_map, robot.actuator, mounting) as emu:
         with ServoBus.open(robot.servo_map, robot.actuator, interface="virtual",
@@ -127,7 +127,7 @@ def main() -> None:
               f"{np.percentile(own, 99) * 1e6:6.0f}us "
               f"{summary.missed_replies / max(1, 12 * summary.ticks):7.2%}  {summary.stop}")
     robot = robot_with(1)
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     own = echo_tick_cost(robot, gait)
     print(f"runtime's own work per tick on ideal servos (no emulator in the process): "
           f"p50 {np.median(own) * 1e6:.0f} us, p99 {np.percentile(own, 99) * 1e6:.0f} us")

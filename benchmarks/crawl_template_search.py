@@ -108,6 +108,7 @@ def main() -> int:
                     help="score against the static bounds times this (0.5: half the rule's "
                     "flight and CG-outside fractions, a margin for robots not searched on)")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--name", help="the gait's name (default: the --out file's)")
     ap.add_argument("--log", help="JSON lines of every candidate")
     args = ap.parse_args()
     if args.seed == 7919:
@@ -150,7 +151,16 @@ def main() -> int:
                       "tighten": args.tighten,
                       "candidates": n, "best": best,
                       "command": " ".join(["python", *sys.argv])}
-    gait = gait.with_waypoints(gait.waypoints, name=Path(args.out).stem, provenance=prov)
+    gait = gait.with_waypoints(gait.waypoints, name=args.name or Path(args.out).stem,
+                               provenance=prov)
+    # What the file says it does, as the optimiser writes it: the model's evaluation and
+    # the physics check on the nominal robot (20 cycles).
+    from firmware_tools.cli.evaluate import evaluation_record
+    from firmware_tools.physics.check import physics_check
+
+    evaluation = evaluation_record(simulate(gait, robot))
+    evaluation["physics"] = physics_check(gait, robot, cycles=20).to_dict()
+    gait = gait.with_waypoints(gait.waypoints, evaluation=evaluation)
     gait.save(args.out)
     print(f"wrote {args.out}: {json.dumps(p)}")
     return 0

@@ -62,7 +62,7 @@ def shares(r: object) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--gait", default=str(GAITS / "sprint.yaml"))
+    ap.add_argument("--gait", default=str(GAITS / "sprint-dynamic.yaml"))
     ap.add_argument("--robots", type=int, default=32)
     ap.add_argument("--worst", type=int, default=6)
     ap.add_argument("--workers", type=int)

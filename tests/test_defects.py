@@ -404,7 +404,7 @@ def test_the_physics_advances_exactly_one_control_period_per_tick(robot, rate, s
     from firmware_tools.physics.model import PhysicsModel
 
     pm = PhysicsModel(robot)
-    d, _ = start_state(pm, load_gait(GAITS / "sprint.yaml", robot))
+    d, _ = start_state(pm, load_gait(GAITS / "sprint-dynamic.yaml", robot))
     bus = PhysicsBus(pm, d, rate)
     assert bus.steps_per_cycle == steps
     bus.enter_motor_mode()
@@ -426,7 +426,7 @@ def test_the_physics_bus_refuses_a_fractional_period(robot, rate):
     from firmware_tools.servos.base import RateError
 
     pm = PhysicsModel(robot)
-    d, _ = start_state(pm, load_gait(GAITS / "sprint.yaml", robot))
+    d, _ = start_state(pm, load_gait(GAITS / "sprint-dynamic.yaml", robot))
     with pytest.raises(RateError, match="whole number"):
         PhysicsBus(pm, d, rate)
 

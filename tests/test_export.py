@@ -168,7 +168,7 @@ def crawl(robot, tmp_path_factory):
 
 
 def test_c_header_compiles_and_prints_the_gait_back(tmp_path, robot):
-    gait = load_gait(packaged_gait("rotation"), robot)
+    gait = load_gait(packaged_gait("rotation-dynamic"), robot)
     header = tmp_path / "gait.h"
     _export(tmp_path, "rotation", "--format", "c", "--out", str(header), "--name", "g")
     got = _compile_and_run(tmp_path, header)
@@ -274,7 +274,7 @@ def _parse_binary(data):
 
 
 def test_binary_parses_back_with_its_crcs(tmp_path, robot):
-    gait = load_gait(packaged_gait("sprint"), robot)
+    gait = load_gait(packaged_gait("sprint-dynamic"), robot)
     out = tmp_path / "gait.bin"
     _export(tmp_path, "sprint", "--out", str(out))
     b = _parse_binary(out.read_bytes())
@@ -297,7 +297,7 @@ def test_binary_with_calibration_carries_it(tmp_path, robot):
     _export(tmp_path, "rotation", "--format", "bin", "--out", str(out), "--calibration",
             str(cal_path))
     b = _parse_binary(out.read_bytes())
-    gait = load_gait(packaged_gait("rotation"), robot)
+    gait = load_gait(packaged_gait("rotation-dynamic"), robot)
     assert b["flags"] == 3  # servo angles, calibration block present
     assert np.max(np.abs(b["wp"] * STEP - (0.25 - gait.waypoints))) <= TOL
     assert np.all(b["offset"] == 2500) and np.all(b["sign"] == -1)
@@ -377,7 +377,7 @@ def test_servo_map_with_two_channels_is_exported(tmp_path, robot):
 
 
 def test_long_gait_name_is_refused_by_the_binary(robot):
-    gait = load_gait(packaged_gait("rotation"), robot)
+    gait = load_gait(packaged_gait("rotation-dynamic"), robot)
     long = fixed_gait(gait.with_waypoints(gait.waypoints, name="x" * 32), robot)
     with pytest.raises(UserError, match="at most 31"):
         to_binary(long)

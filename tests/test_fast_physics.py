@@ -41,7 +41,7 @@ def gaits(robot):
     # The shipped gaits without the robot's hash check: parity holds for any gait table,
     # including one optimised for an earlier version of the robot.
     base = [load_gait(packaged_gait(n), robot) for n in ("trot-sprint", "trot-rotation")]
-    base += [load_gait(packaged_gait(n)) for n in ("sprint", "rotation")]
+    base += [load_gait(packaged_gait(n)) for n in ("sprint-dynamic", "rotation-dynamic")]
     out = list(base)
     for i, legs in enumerate(([1, 3], [0, 2], [0, 1])):
         g = base[i]

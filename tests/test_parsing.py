@@ -137,7 +137,7 @@ def commands(kind: str, f: Path, tmp: Path, cal: Path) -> list[list[str]]:
     """Every command that reads a file of this kind, with ``f`` in that place."""
     o = str(tmp / "out")
     virtual = ["--bus", "virtual", "--emulator-seed", "7"]
-    g, sprint = str(GAITS / "trot-sprint.yaml"), str(GAITS / "sprint.yaml")
+    g, sprint = str(GAITS / "trot-sprint.yaml"), str(GAITS / "sprint-dynamic.yaml")
     store = str(tmp / "store")
     if kind == "gait":
         return [["evaluate", str(f)], ["simulate", str(f), "--log", o + ".rrd"],
@@ -193,7 +193,7 @@ def as_index(src: Path, tmp: Path, n: int) -> Path:
     """A store whose index is ``src`` (with the sprint installed beside it)."""
     store = tmp / f"index-store-{n}"
     store.mkdir(exist_ok=True)
-    shutil.copy(GAITS / "sprint.yaml", store / "sprint.yaml")
+    shutil.copy(GAITS / "sprint-dynamic.yaml", store / "sprint.yaml")
     target = store / "index.yaml"
     if src.is_dir():
         target.mkdir(exist_ok=True)

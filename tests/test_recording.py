@@ -23,7 +23,7 @@ from tests.test_cli import cli
 def test_simulate_log_has_a_row_per_step_with_the_simulated_joints(tmp_path, robot, sprint=None):
     from firmware_tools.model.gait import load_gait
 
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     log = tmp_path / "sim.rrd"
     res = cli("simulate", "sprint", "--log", str(log))
     assert res.returncode == 0, res.stderr
@@ -252,7 +252,7 @@ def test_the_run_moves_the_body_in_the_world_as_the_model_says(tmp_path, robot, 
     from firmware_tools.runtime.loop import RuntimeSettings
     from tests.test_runtime import ideal_run
 
-    gait = load_gait(GAITS / f"{name}.yaml", robot)
+    gait = load_gait(GAITS / f"{name}-dynamic.yaml", robot)
     s = RuntimeSettings(cycles=3)
     log = tmp_path / "run.rrd"
     summary, _, _ = ideal_run(robot, gait, s, recorder=RunRecorder(log, robot, gait, s.rate))
@@ -307,7 +307,7 @@ def test_physics_log_has_mujocos_body_contacts_and_torques(tmp_path, robot, name
     from firmware_tools.recording.layout import PHYSICS_ROBOT_VIEW, TORQUE_VIEW
     from firmware_tools.recording.rerun import blueprint_views, body_poses, component_series
 
-    gait = load_gait(GAITS / f"{name}.yaml", robot)
+    gait = load_gait(GAITS / f"{name}-dynamic.yaml", robot)
     log = tmp_path / "p.rrd"
     res, summary = _physics_log(log, robot, gait)
     assert not res.fell
@@ -362,7 +362,7 @@ def test_physics_log_shows_where_it_flies(tmp_path, robot):
     from firmware_tools.recording.layout import CONTACT_VIEW
     from firmware_tools.recording.rerun import blueprint_views, component_series
 
-    gait = load_gait(GAITS / "sprint.yaml", robot)
+    gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     log = tmp_path / "p.rrd"
     res, summary = _physics_log(log, robot, gait)
     data = read_rrd(log)
@@ -583,7 +583,7 @@ def _not_recordings(tmp_path):
     fifo = tmp_path / "fifo.rrd"
     os.mkfifo(fifo)
     text = tmp_path / "gait.rrd"
-    text.write_text((GAITS / "sprint.yaml").read_text())
+    text.write_text((GAITS / "sprint-dynamic.yaml").read_text())
     binary = tmp_path / "garbage.rrd"
     binary.write_bytes(bytes(range(256)))
     empty = tmp_path / "empty.rrd"

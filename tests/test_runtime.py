@@ -209,7 +209,7 @@ def test_parity_with_the_simulator_tick_for_tick(robot, name):
     "reference on target (exact) and feedback within reach_tol" in the runtime: with ideal
     feedback (equal up to the calibration's round trip, ~1e-16 rad) they agree.
     """
-    gait = load_gait(GAITS / f"{name}.yaml", robot)
+    gait = load_gait(GAITS / f"{name}-dynamic.yaml", robot)
     ev, steps, _ = sim_steps(gait, robot)
     sim = [(s.n, e.kind, e.leg, e.waypoint) for s in steps for e in s.events]
     rate = 1.0 / robot.dt

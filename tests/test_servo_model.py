@@ -286,6 +286,6 @@ def test_the_trots_and_shipped_gaits_converge_at_half_the_timestep(robot, name):
     from firmware_tools.model.gait import load_gait
     from tests.conftest import GAITS
 
-    c = convergence(load_gait(GAITS / f"{name}.yaml", robot), robot, cycles=20)
+    c = convergence(load_gait(GAITS / f"{name}-dynamic.yaml", robot), robot, cycles=20)
     assert c.passed, c.format()
     assert c.speed_diff <= 0.10 and c.ratio_diff <= 0.10

@@ -246,7 +246,7 @@ def test_the_shipped_sprint_flies_and_fails_the_rule(robot):
     from firmware_tools.physics.check import physics_score
     from firmware_tools.physics.fast import fast_check
 
-    sprint = load_gait(GAITS / "sprint.yaml", robot)
+    sprint = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     res = fast_check(sprint, robot, cycles=6, feasibility=False)
     assert not res.fell and res.reason is None  # it walks ...
     assert res.flight > 0.05 and res.longest_flight >= 0.01  # ... by hopping
@@ -319,7 +319,7 @@ def test_robust_fitness_counts_a_flying_draw_as_zero(robot):
     from firmware_tools.optimise.driver import PHYSICS_PENALTY_WEIGHT, RobustOptions, scorer
     from firmware_tools.sim.reference import simulate
 
-    sprint = load_gait(GAITS / "sprint.yaml", robot)
+    sprint = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     opts = RobustOptions(robots=2, quantile=0.5, seed=3)
     ev = simulate(sprint, robot, fitness="grounded")
     penalty = PHYSICS_PENALTY_WEIGHT * (ev.speed - ev.score)
@@ -384,6 +384,6 @@ def test_the_shipped_gaits_walk_statically(robot, name):
     from firmware_tools.model.gait import load_gait
     from firmware_tools.physics.fast import fast_check
 
-    res = fast_check(load_gait(GAITS / f"{name}.yaml", robot), robot, cycles=20,
+    res = fast_check(load_gait(GAITS / f"{name}-dynamic.yaml", robot), robot, cycles=20,
                      feasibility=False)
     assert res.static_ok, res.static_reason

@@ -46,19 +46,19 @@ def refused(setup, data_or_path, words, calibration=None, options=()):
 
 
 def gait_data(name="trot-sprint"):
-    return yaml.safe_load((GAITS / f"{name}.yaml").read_text())
+    return yaml.safe_load((GAITS / f"{name}-dynamic.yaml").read_text())
 
 
 def test_installs_and_lists(setup):
     tmp, cal, store = setup
-    res = cli("upload", str(GAITS / "sprint.yaml"), "--calibration", str(cal), "--store",
+    res = cli("upload", str(GAITS / "sprint-dynamic.yaml"), "--calibration", str(cal), "--store",
               str(store), "--force")
     assert res.returncode == 0
     res = cli("upload", "--list", "--store", str(store))
     score = gait_data("sprint")["evaluation"]["score"]
     assert "trot-sprint" in res.stdout and "sprint " in res.stdout
     assert f"{score:+.4f}" in res.stdout.splitlines()[0]  # sprint's own line, with its score
-    assert (store / "sprint.yaml").read_bytes() == (GAITS / "sprint.yaml").read_bytes()
+    assert (store / "sprint.yaml").read_bytes() == (GAITS / "sprint-dynamic.yaml").read_bytes()
 
 
 def test_refuses_an_invalid_file(setup):
@@ -116,7 +116,7 @@ def test_installs_a_shipped_gait_by_name(setup):
     tmp, cal, store = setup
     res = cli("upload", "rotation", "--calibration", str(cal), "--store", str(store), "--force")
     assert res.returncode == 0, res.stderr
-    assert (store / "rotation.yaml").read_bytes() == (GAITS / "rotation.yaml").read_bytes()
+    assert (store / "rotation.yaml").read_bytes() == (GAITS / "rotation-dynamic.yaml").read_bytes()
 
 
 # ------------------------------------------------------------------ the robustness gate
@@ -158,7 +158,7 @@ def test_refuses_a_gait_with_no_robustness_report_naming_the_command(setup):
 
 
 def test_a_gait_without_a_report_is_refused_with_how_to_make_one(setup):
-    d = yaml.safe_load((GAITS / "sprint.yaml").read_text())
+    d = yaml.safe_load((GAITS / "sprint-dynamic.yaml").read_text())
     del d["evaluation"]["robustness"]
     path = setup[0] / "bare.yaml"
     path.write_text(yaml.safe_dump(d))
@@ -169,7 +169,7 @@ def test_the_shipped_gaits_are_refused_for_breaking_the_static_rule(setup):
     """They carry their robustness report (issue 13), and they hop: no random robot passes
     the static-walking rule (issue 18, docs/RESULTS.md), so the gate refuses them."""
     for name in ("sprint", "rotation"):
-        refused(setup, GAITS / f"{name}.yaml", "success 0% of 32 random robots at 70 % of "
+        refused(setup, GAITS / f"{name}-dynamic.yaml", "success 0% of 32 random robots at 70 % of "
                 "the model's speed, below the threshold 70% (--min-success)")
 
 
@@ -178,13 +178,13 @@ def test_a_static_refusal_names_the_rule_its_figures_and_a_fix(setup):
     which rule, with the report's figures and bounds, and a fix that can work."""
     from firmware_tools.model.gait import load_gait
 
-    rnd = load_gait(GAITS / "sprint.yaml").evaluation["robustness"]["random"]
-    refused(setup, GAITS / "sprint.yaml",
+    rnd = load_gait(GAITS / "sprint-dynamic.yaml").evaluation["robustness"]["random"]
+    refused(setup, GAITS / "sprint-dynamic.yaml",
             f"under the static rule (the report's premise: no IMU): {rnd['static_failures']} "
             f"of {rnd['runs']} break it, median flight {rnd['flight_median']:.1%} (bound "
             "physics.max_flight) and CG outside the loaded support "
             f"{rnd['outside_support_median']:.1%} (bound physics.max_outside_support)")
-    refused(setup, GAITS / "sprint.yaml", "use a crawl")
+    refused(setup, GAITS / "sprint-dynamic.yaml", "use a crawl")
 
 
 def test_a_robot_that_walks_dynamically_is_gated_by_the_dynamic_rule(setup, robot):
@@ -195,15 +195,15 @@ def test_a_robot_that_walks_dynamically_is_gated_by_the_dynamic_rule(setup, robo
     tmp, cal, store = setup
     text = (GAITS / "robot.yaml").read_text()
     (tmp / "dyn.yaml").write_text(text + "physics:\n  walking: dynamic\n")
-    rnd = load_gait(GAITS / "sprint.yaml").evaluation["robustness"]["random"]
+    rnd = load_gait(GAITS / "sprint-dynamic.yaml").evaluation["robustness"]["random"]
     assert rnd["success_70"] < 0.7 <= rnd["dynamic_success_70"]
-    res = cli("upload", str(GAITS / "sprint.yaml"), "--robot", str(tmp / "dyn.yaml"),
+    res = cli("upload", str(GAITS / "sprint-dynamic.yaml"), "--robot", str(tmp / "dyn.yaml"),
               "--calibration", str(cal), "--store", str(store))
     assert res.returncode == 0, res.stderr
     assert f"success {rnd['dynamic_success_70']:.0%} at 70 % of the model's speed (the " \
         "dynamic rule: physics.walking: dynamic)" in res.stdout
     (tmp / "bad.yaml").write_text(text + "physics:\n  walking: sometimes\n")
-    res = cli("upload", str(GAITS / "sprint.yaml"), "--robot", str(tmp / "bad.yaml"),
+    res = cli("upload", str(GAITS / "sprint-dynamic.yaml"), "--robot", str(tmp / "bad.yaml"),
               "--calibration", str(cal), "--store", str(store))
     assert res.returncode == 2 and "physics.walking: must be one of static, dynamic" in \
         res.stderr
@@ -236,7 +236,7 @@ def test_installs_a_gait_at_the_threshold_and_prints_its_robustness(setup, robot
 def test_force_installs_a_refused_gait_with_a_warning(setup, robot):
     tmp, cal, store = setup
     for path, words in ((with_report(tmp, robot, success=0.25), "below the threshold 70%"),
-                        (GAITS / "rotation.yaml", "32 static-walking failures")):
+                        (GAITS / "rotation-dynamic.yaml", "32 static-walking failures")):
         res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),
                   "--force")
         assert res.returncode == 0, res.stderr
@@ -310,7 +310,7 @@ def test_refuses_a_report_made_at_another_reach_tolerance(setup, robot, tol, wor
 @pytest.mark.parametrize("value", ["2", "-0.1", "seventy", "nan", "120%"])
 def test_min_success_must_be_a_fraction(setup, value):
     tmp, cal, store = setup
-    res = cli("upload", str(GAITS / "rotation.yaml"), "--calibration", str(cal), "--store",
+    res = cli("upload", str(GAITS / "rotation-dynamic.yaml"), "--calibration", str(cal), "--store",
               str(store), "--min-success", value)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()

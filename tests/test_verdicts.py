@@ -233,7 +233,7 @@ def test_an_old_report_without_measured_speeds_is_still_read(robot):
     from firmware_tools.runtime.store import stored_robustness
     from tests.conftest import GAITS
 
-    rob = stored_robustness(load_gait(GAITS / "sprint.yaml", robot))
+    rob = stored_robustness(load_gait(GAITS / "sprint-dynamic.yaml", robot))
     assert rob.runs == 32 and rob.success == 0.0
     assert "scored (a fall, a fault or a static failure counts 0) p10 0.000" in rob.summary
     assert "no measured speeds in this report (made before they were stored)" in rob.summary

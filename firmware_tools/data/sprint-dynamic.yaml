@@ -1,5 +1,5 @@
 format: firmware-tools/gait@1
-name: sprint
+name: sprint-dynamic
 event: sprint
 rp: [true, true, true, true, true, false, false]
 sync: pair
@@ -87,7 +87,7 @@ evaluation:
   report_score: 0.32555368507645166
   grounded_score: 0.32555368507645166
   physics:
-    gait: sprint
+    gait: sprint-dynamic
     event: sprint
     cycles: 20
     time: 9.779999999999902

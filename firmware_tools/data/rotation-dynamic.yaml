@@ -1,5 +1,5 @@
 format: firmware-tools/gait@1
-name: rotation
+name: rotation-dynamic
 event: rotation
 rp: [true, true, true, true, true, false, false]
 sync: pair
@@ -88,7 +88,7 @@ evaluation:
   report_score: 1.4821647947722827
   grounded_score: 1.4821647947722827
   physics:
-    gait: rotation
+    gait: rotation-dynamic
     event: rotation
     cycles: 20
     time: 8.525000000000597
