@@ -2,8 +2,11 @@
 
 Robot configuration lives in YAML apart from code (``gaits/robot.yaml`` is the
 default robot of SPEC §1); every command takes ``--robot FILE``. The
-description has a stable content hash that gait tables and calibrations
-record, so a file made for one robot is refused on another.
+description has stable content fingerprints (sha256): the full model's, the
+geometry's (what a gait's waypoints mean) and the servo map's with the geometry
+(what a calibration means). Files record the ones they depend on, and
+:mod:`firmware_tools.model.fingerprint` says whether one made for another robot
+can be used on this one.
 """
 
 from __future__ import annotations
@@ -32,6 +35,11 @@ from firmware_tools.model.hardware import (
 )
 
 ROBOT_FORMAT = "firmware-tools/robot@1"
+#: The conventions the geometry fingerprint is read in (SPEC §1's frames, the knee branch):
+#: a new one would change every geometry fingerprint, a new robot format would not.
+GEOMETRY_FINGERPRINT = "firmware-tools/geometry@1"
+#: Likewise for the calibration fingerprint (``raw = sign·q + offset`` per joint).
+CALIBRATION_FINGERPRINT = "firmware-tools/servo-geometry@1"
 
 #: The default robot of SPEC §1, shipped as package data.
 DEFAULT_ROBOT_PATH = packaged(ROBOT_FILE)
@@ -226,13 +234,51 @@ class RobotDescription:
 
     @cached_property
     def sha256(self) -> str:
-        """sha256 of the canonical form as compact sorted JSON: stable across formatting."""
-        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+        """The full model fingerprint: sha256 of the canonical form as compact sorted JSON
+        (stable across formatting). A robustness report is made on it."""
+        return _digest(self.canonical())
+
+    def canonical_geometry(self) -> dict[str, Any]:
+        """What a gait's joint coordinates mean: the leg lengths and the hip mounts
+        (``geometry``), so which foot position a waypoint puts each foot at. Not the joint
+        limits (each waypoint is checked against them), masses, motor, contact or time
+        step (they change what a gait scores, not where it puts the feet)."""
+        return {"format": GEOMETRY_FINGERPRINT,
+                "geometry": {k: _canon(getattr(self, k)) for k in _SECTIONS["geometry"]}}
+
+    @cached_property
+    def geometry_sha256(self) -> str:
+        """The geometry fingerprint (:meth:`canonical_geometry`): what a gait depends on."""
+        return _digest(self.canonical_geometry())
+
+    def canonical_calibration(self) -> dict[str, Any]:
+        """What ``raw = sign·q + offset`` depends on: which servo drives each joint (its
+        channel, CAN id and protocol, in joint order FL q1 … RR q3) and the geometry the
+        jig's poses are read in. Not the bitrates, the master id, masses or gains."""
+        m = self.servo_map
+        servos = [[ch, int(sid), m.protocol_of(i)] for i, (ch, sid) in enumerate(m.joints)]
+        return {"format": CALIBRATION_FINGERPRINT,
+                "geometry": self.canonical_geometry()["geometry"], "servos": servos}
+
+    @cached_property
+    def calibration_sha256(self) -> str:
+        """The servo-map + geometry fingerprint: what a calibration depends on."""
+        return _digest(self.canonical_calibration())
 
     def reference(self) -> dict[str, str]:
-        """What a gait table or calibration records about the robot it was made for."""
-        return {"name": self.name, "sha256": self.sha256}
+        """What a gait table records about the robot it was made for."""
+        return {"name": self.name, "sha256": self.sha256,
+                "geometry_sha256": self.geometry_sha256}
+
+    def calibration_reference(self) -> dict[str, str]:
+        """What a calibration records about the robot it was made on."""
+        return {"name": self.name, "sha256": self.sha256,
+                "calibration_sha256": self.calibration_sha256}
+
+
+def _digest(canonical: dict[str, Any]) -> str:
+    text = json.dumps(canonical, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _canon(value: Any) -> Any:
