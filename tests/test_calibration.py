@@ -90,7 +90,8 @@ def test_calibration_file_round_trip_and_conversion(tmp_path, robot):
     ("edit", "words"),
     [
         (lambda d: d.update(format="firmware-tools/calibration@0"), "format: expected"),
-        (lambda d: d["robot"].update(sha256="0" * 64), "robot.sha256: made for robot"),
+        (lambda d: d["robot"].update(calibration_sha256="0" * 64),
+         "robot.calibration_sha256: made for robot"),
         (lambda d: d["legs"]["FR"]["sign"].__setitem__(1, 0.5), "legs.FR.sign[1]: q2: a sign"),
         (lambda d: d["legs"].pop("RR"), "legs.RR: missing"),
         (lambda d: d["legs"]["FL"]["offset"].__setitem__(0, float("nan")),

@@ -91,9 +91,11 @@ def test_non_finite_or_not_a_number(data, robot, bad):
     check(data, robot, "legs.RL[0][2]", "must be")
 
 
-def test_robot_hash_differs(data, robot):
+def test_robot_geometry_differs(data, robot):
     data["robot"]["sha256"] = "0" * 64
-    check(data, robot, "robot.sha256", "not the robot in use")
+    data["robot"]["geometry_sha256"] = "1" * 64
+    check(data, robot, "robot.geometry_sha256", "has another leg geometry (geometry_sha256 "
+          "111111111111…, this robot's")
 
 
 def test_bad_event_and_name(data, robot):

@@ -120,14 +120,14 @@ def test_impossible_options_fail_with_one_line(tmp_path, args, words):
 
 def test_starting_gait_for_another_robot_fails_with_one_line(tmp_path, trot_sprint):
     d = trot_sprint.to_dict()
-    d["robot"] = {"name": "other", "sha256": "f" * 64}
+    d["robot"] = {"name": "other", "sha256": "f" * 64, "geometry_sha256": "f" * 64}
     start = tmp_path / "other.yaml"
     start.write_text(yaml.safe_dump(d))
     res = cli("optimise", "--event", "sprint", "--from", str(start), "--out",
               str(tmp_path / "x.yaml"))
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "robot.sha256" in lines[0] and "other.yaml" in lines[0]
+    assert len(lines) == 1 and "robot.geometry_sha256" in lines[0] and "other.yaml" in lines[0]
     assert not (tmp_path / "x.yaml").exists()
 
 

@@ -4,7 +4,7 @@ This module is the one place in the code where model angles become servo
 angles and back. The emulated robot's hidden mounting uses the same file shape::
 
     format: firmware-tools/calibration@1
-    robot: {name: default, sha256: ...}
+    robot: {name: default, sha256: ..., calibration_sha256: ...}
     legs:
       FL: {offset: [o1, o2, o3], sign: [1, -1, 1]}
       FR: {...}
@@ -25,6 +25,7 @@ from firmware_tools import JOINTS, LEGS
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.fileio import atomic_write_text, dump_yaml, load_yaml
 from firmware_tools.io.schema import Reader, describe_value, name_problem
+from firmware_tools.model.fingerprint import match_robot, read_reference, warn_other_robot
 from firmware_tools.model.robot import RobotDescription
 
 CALIBRATION_FORMAT = "firmware-tools/calibration@1"
@@ -47,7 +48,7 @@ class Calibration:
     @classmethod
     def identity(cls, robot: RobotDescription | None = None) -> Calibration:
         return cls(np.zeros((4, 3)), np.ones((4, 3), dtype=int),
-                   robot.reference() if robot else None)
+                   robot.calibration_reference() if robot else None)
 
     def to_raw(self, q: np.ndarray) -> np.ndarray:
         """Model angles (..., 4, 3) -> raw servo angles: ``sign·q + offset``."""
@@ -92,14 +93,14 @@ def calibration_from_dict(data: Any, path: str | Path | None = None,
     if fmt != CALIBRATION_FORMAT:
         raise r.fail("format", f"expected {CALIBRATION_FORMAT!r}, got {describe_value(fmt)}")
     ref = None
+    warning = None
     if data.get("robot") is not None:
-        ref = dict(r.mapping(data["robot"], "robot"))
-        for k in ("name", "sha256"):
-            r.string(r.key(ref, k, "robot"), f"robot.{k}")
-        if robot is not None and ref["sha256"] != robot.sha256:
-            raise r.fail("robot.sha256",
-                         f"made for robot {ref['name']!r} ({ref['sha256'][:12]}…), not the robot "
-                         f"in use {robot.name!r} ({robot.sha256[:12]}…)")
+        ref = read_reference(r, data["robot"])
+        if robot is not None:
+            match = match_robot(ref, robot, "calibration")
+            if not match.ok:
+                raise r.fail(match.field, str(match.problem))
+            warning = match.warning
     legs = r.mapping(r.key(data, "legs", None), "legs")
     r.only_keys(legs, LEGS, "legs")
     offset = np.zeros((4, 3))
@@ -121,11 +122,14 @@ def calibration_from_dict(data: Any, path: str | Path | None = None,
     report = data.get("report")
     if report is not None:
         report = dict(r.mapping(report, "report"))
+    if warning:
+        warn_other_robot(path or "calibration", warning)
     return Calibration(offset, sign, ref, report, Path(path) if path else None)
 
 
 def load_calibration(path: str | Path, robot: RobotDescription | None = None) -> Calibration:
-    """Read and validate a calibration (with ``robot``: refuse another robot's)."""
+    """Read and validate a calibration (with ``robot``: refuse one made for other servos or
+    another geometry; model/fingerprint.py's rule)."""
     return calibration_from_dict(load_yaml(path), path, robot)
 
 
@@ -145,4 +149,4 @@ def random_mounting(rng: np.random.Generator, robot: RobotDescription | None = N
     """A random hidden mounting for the emulated robot: offsets within ±max_offset, random signs."""
     return Calibration(rng.uniform(-max_offset, max_offset, size=(4, 3)),
                        rng.choice([-1, 1], size=(4, 3)),
-                       robot.reference() if robot else None)
+                       robot.calibration_reference() if robot else None)

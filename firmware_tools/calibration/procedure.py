@@ -217,7 +217,8 @@ def calibrate(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operat
             "sign_margin_mm": [round(float(v) * 1000, 1) for v in r.sign_margin],
         } for r in results},
     }
-    return CalibrationResult(Calibration(offset, sign, robot.reference(), report), results)
+    cal = Calibration(offset, sign, robot.calibration_reference(), report)
+    return CalibrationResult(cal, results)
 
 
 def verify(bus: ServoBus, robot: RobotDescription, jig: Jig, operator: Operator,

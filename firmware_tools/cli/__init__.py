@@ -14,13 +14,16 @@ head -1``), never 0, unless it said its outcome first (:func:`report`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from typing import TextIO
 
 from firmware_tools import __version__
-from firmware_tools.io.errors import UserError
+from firmware_tools.io.errors import OtherRobotWarning, UserError
 
 #: The subcommands: one module ``firmware_tools.cli.<name>`` each, with ``add_parser(sub)``
 #: and ``run(args)``, and its one-line help here, so that ``firmware-tools --help`` lists
@@ -92,7 +95,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # --help into a closed pipe
         return _closed_stdout(0)
     try:
-        code = int(args._run(args) or 0)
+        with _warning_lines():
+            code = int(args._run(args) or 0)
     except UserError as exc:
         _say(f"firmware-tools {args.command}: error: {exc}")
         code = EXIT_USER_ERROR
@@ -125,6 +129,28 @@ def _say(line: str) -> None:
         print(line, file=sys.stderr)
     except (BrokenPipeError, ValueError):
         pass
+
+
+@contextlib.contextmanager
+def _warning_lines() -> Iterator[None]:
+    """While a command runs, each :class:`OtherRobotWarning` (a file made for another
+    robot, used on this one) is one ``warning:`` line on stderr, once per command however
+    often the file is read; other warnings are shown as Python shows them."""
+    seen: set[str] = set()
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", OtherRobotWarning)
+        shown = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str,
+                 lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+            if not issubclass(category, OtherRobotWarning):
+                shown(message, category, filename, lineno, file, line)
+            elif str(message) not in seen:
+                seen.add(str(message))
+                _say(f"warning: {message}")
+
+        warnings.showwarning = show
+        yield
 
 
 def _closed_stdout(code: int) -> int:

@@ -34,3 +34,9 @@ class IKError(UserError):
         except TypeError:
             pt = str(point)
         super().__init__(f"IK: leg {leg}, point {pt}: {reason}")
+
+
+class OtherRobotWarning(UserWarning):
+    """A file made for another robot, used on this one because what it depends on is the
+    same (model/fingerprint.py). The command line prints each as one ``warning:`` line on
+    stderr, once per command."""

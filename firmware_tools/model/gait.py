@@ -9,7 +9,8 @@ K support flags ``rp`` (True = foot on the ground). Files look like::
     rp: [true, true, false, false]
     sync: pair                              # optional: the lift-off rule (SPEC §5)
     legs: {FL: [[q1, q2, q3], ...], FR: ..., RL: ..., RR: ...}
-    robot: {name: default, sha256: ...}     # optional, checked when present
+    robot: {name: default, sha256: ..., geometry_sha256: ...}   # optional, checked
+                                            # when present (model/fingerprint.py)
     provenance: {...}                       # optional
     evaluation: {...}                       # optional
 
@@ -36,6 +37,7 @@ from firmware_tools.io.errors import FileFormatError
 from firmware_tools.io.fileio import atomic_write_text, dump_yaml, load_yaml
 from firmware_tools.io.schema import Reader, describe_value
 from firmware_tools.model.events import EVENT_NAMES as EVENTS
+from firmware_tools.model.fingerprint import match_robot, read_reference, warn_other_robot
 from firmware_tools.model.motor import DEFAULT_MOTION, MOTIONS
 from firmware_tools.model.phases import (
     LEGACY_SYNC,
@@ -151,7 +153,8 @@ def gait_from_dict(
     path: str | Path | None = None,
     robot: RobotDescription | None = None,
 ) -> GaitTable:
-    """Validate parsed YAML as a gait table; with ``robot``, check limits and hash too."""
+    """Validate parsed YAML as a gait table; with ``robot``, check its limits and that the
+    gait was made for its geometry too (:func:`check_for_robot`)."""
     r = Reader(path)
     data = r.mapping(data, None)
     fmt = r.key(data, "format", None)
@@ -196,9 +199,7 @@ def gait_from_dict(
         if key in data and data[key] is not None:
             optional[key] = dict(r.mapping(data[key], key))
     if "robot" in optional:
-        ref = optional["robot"]
-        for k in ("name", "sha256"):
-            r.string(r.key(ref, k, "robot"), f"robot.{k}")
+        optional["robot"] = read_reference(r, optional["robot"])
     gait = GaitTable(
         name=name,
         event=event,
@@ -258,14 +259,13 @@ def _read_legs(r: Reader, value: Any, k_rp: int) -> np.ndarray:
 
 
 def check_for_robot(gait: GaitTable, robot: RobotDescription) -> None:
-    """Refuse a gait made for another robot, or with a waypoint outside the joint limits."""
+    """Refuse a gait made for another leg geometry, or with a waypoint outside the joint
+    limits; one made for another robot of the same geometry is used with one warning
+    (model/fingerprint.py's rule)."""
     r = Reader(gait.source)
-    if gait.robot is not None and gait.robot.get("sha256") != robot.sha256:
-        raise r.fail(
-            "robot.sha256",
-            f"made for robot {gait.robot.get('name')!r} ({str(gait.robot.get('sha256'))[:12]}…), "
-            f"not the robot in use {robot.name!r} ({robot.sha256[:12]}…)",
-        )
+    match = match_robot(gait.robot, robot, "geometry")
+    if not match.ok:
+        raise r.fail(match.field, str(match.problem))
     lo, hi = robot.q_min_array, robot.q_max_array
     bad = (gait.waypoints < lo) | (gait.waypoints > hi)
     if np.any(bad):
@@ -273,12 +273,16 @@ def check_for_robot(gait: GaitTable, robot: RobotDescription) -> None:
         value = float(gait.waypoints[leg, i, j])
         raise r.fail(
             f"legs.{LEGS[leg]}[{i}][{j}]",
-            f"{JOINTS[j]} = {value} outside its joint limits [{lo[j]}, {hi[j]}]",
+            f"{JOINTS[j]} = {value} outside its joint limits [{lo[j]}, {hi[j]}]"
+            + (f" of robot {robot.name!r} (the gait was made for robot "
+               f"{gait.robot.get('name')!r})" if match.warning and gait.robot else ""),
         )
+    if match.warning:
+        warn_other_robot(gait.source or f"gait {gait.name!r}", match.warning)
 
 
 def load_gait(path: str | Path, robot: RobotDescription | None = None) -> GaitTable:
-    """Read and validate a gait file (with ``robot``: its limits and hash too)."""
+    """Read and validate a gait file (with ``robot``: its limits and geometry too)."""
     return gait_from_dict(load_yaml(path), path, robot)
 
 

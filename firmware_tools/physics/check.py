@@ -442,7 +442,8 @@ def physics_run(gait: GaitTable, robot: RobotDescription, cycles: int = 20,
     obs = _Observer(pm, d, z0, cycles, recorder, feas)
     settings = physics_settings(rate, cycles, reach_tol)
     # A calibration error: the runtime believes the identity mounting, the joints sit off.
-    cal = Calibration(pert.calibration_error(), np.ones((4, 3), dtype=int), robot.reference())
+    cal = Calibration(pert.calibration_error(), np.ones((4, 3), dtype=int),
+                      robot.calibration_reference())
     rt = Runtime(gait, robot, cal, bus, settings, obs,
                  clock=lambda: float(d.time), realtime=False)
     obs.runtime = rt

@@ -47,6 +47,7 @@ from firmware_tools.io.errors import UserError
 from firmware_tools.model import kinematics
 from firmware_tools.model.engine import EngineEvent, GaitEngine
 from firmware_tools.model.events import event_spec
+from firmware_tools.model.fingerprint import match_robot
 from firmware_tools.model.fitness import cycle_travel
 from firmware_tools.model.gait import GaitTable
 from firmware_tools.model.load import StanceFeedForward
@@ -199,9 +200,10 @@ class Runtime:
         limp (they are told to exit motor mode) and nothing moved."""
         self.bus.check_rate(self.s.rate)
         check_rate_against_watchdog(self.s.rate, self.watchdog)
-        if self.cal.robot is not None and self.cal.robot.get("sha256") != self.robot.sha256:
-            raise UserError("the calibration was made for another robot "
-                            f"({self.cal.robot.get('name')!r})")
+        match = match_robot(self.cal.robot, self.robot, "calibration")
+        if not match.ok:  # (loading it said so already; a calibration built in code too)
+            raise UserError(f"{self.cal.source or 'the calibration'}: {match.field}: "
+                            f"{match.problem}")
         try:
             check_calibration(self.cal, self.robot)
         except CalibrationRefused as exc:

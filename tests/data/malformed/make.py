@@ -138,7 +138,9 @@ def gait_files() -> dict[str, str | bytes]:
         "legs-missing.yaml": sub(g, r"^legs:", "limbs:"),
         "leg-unknown.yaml": sub(g, r"^  FL:", "  XX:"),
         "leg-scalar.yaml": sub(g, r"^  RR:\n(  - .*\n)+", "  RR: 5\n"),
-        "robot-sha-other.yaml": sub(g, r"sha256: [0-9a-f]+", "sha256: " + "a" * 64),
+        # another robot's geometry (both fingerprints another robot's: refused everywhere)
+        "robot-sha-other.yaml": sub(g, r"^  (sha256|geometry_sha256): [0-9a-f]+",
+                                    r"  \1: " + "a" * 64, count=0),
         "robot-list.yaml": sub(g, r"^robot:\n(  .*\n)+", "robot: [1, 2]\n"),
     }
     return out
@@ -169,7 +171,9 @@ def calibration_files() -> dict[str, str | bytes]:
         "sign-float-half.yaml": sub(c, r"^    sign: \[1", "    sign: [0.5"),
         "leg-missing.yaml": sub(c, r"^  RR:\n(    .*\n)+", ""),
         "leg-unknown.yaml": sub(c, r"^  RR:", "  XX:"),
-        "robot-sha-other.yaml": sub(c, r"sha256: [0-9a-f]+", "sha256: " + "b" * 64),
+        # another robot's servo map and geometry
+        "robot-sha-other.yaml": sub(c, r"^  (sha256|calibration_sha256): [0-9a-f]+",
+                                    r"  \1: " + "b" * 64, count=0),
         "robot-list.yaml": sub(c, r"^robot:\n(  .*\n)+", "robot: [1]\n"),
         "report-list.yaml": c + "report: [1, 2]\n",
         "unknown-key.yaml": c + "extra: 1\n",

@@ -2,6 +2,7 @@ format: firmware-tools/calibration@1
 robot:
   name: default
   sha256: bbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbb
+  calibration_sha256: bbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbbb
 legs:
   FL:
     offset: [0.0, 0.0, 0.0]
