@@ -67,10 +67,11 @@ def test_refuses_an_invalid_file(setup):
     refused(setup, d, "rp: needs at least one false")
 
 
-def test_refuses_another_robots_gait(setup):
+def test_refuses_a_gait_for_another_geometry(setup):
     d = gait_data()
     d["robot"]["sha256"] = "a" * 64
-    refused(setup, d, "robot.sha256: made for robot")
+    d["robot"]["geometry_sha256"] = "a" * 64
+    refused(setup, d, "robot.geometry_sha256: made for robot")
 
 
 def test_refuses_a_gait_without_a_robot_hash(setup):
@@ -105,10 +106,10 @@ def test_refuses_setpoints_the_actuator_cannot_encode(setup, robot):
 def test_refuses_a_calibration_for_another_robot(setup, robot):
     tmp, _, _ = setup
     d = Calibration.identity(robot).to_dict()
-    d["robot"]["sha256"] = "b" * 64
+    d["robot"]["calibration_sha256"] = "b" * 64
     other = tmp / "other-cal.yaml"
     other.write_text(yaml.safe_dump(d))
-    refused(setup, GAITS / "trot-sprint.yaml", "robot.sha256: made for robot",
+    refused(setup, GAITS / "trot-sprint.yaml", "robot.calibration_sha256: made for robot",
             calibration=other)
 
 
@@ -281,7 +282,7 @@ def test_min_success_must_be_a_fraction(setup, value):
     assert len(lines) == 1 and "--min-success: must be a fraction in [0, 1]" in lines[0]
 
 
-def test_a_report_written_by_robustness_write_is_the_one_upload_reads(setup):
+def test_a_report_written_by_robustness_write_is_the_one_upload_reads(setup, robot):
     """The real path: `robustness --write` stores the report (with the motion's hash, which
     survives the YAML round trip), and upload judges the gait by its random set."""
     tmp, cal, store = setup
@@ -293,6 +294,7 @@ def test_a_report_written_by_robustness_write_is_the_one_upload_reads(setup):
               "--long", "0", "--workers", "1", "--write")
     rep = yaml.safe_load(path.read_text())["evaluation"]["robustness"]
     assert rep["random"]["runs"] == 2 and len(rep["motion_sha256"]) == 64
+    assert rep["robot"] == {"name": "default", "sha256": robot.sha256}  # made on this robot
     s70 = rep["random"]["success_70"]
     assert res.returncode == (0 if s70 >= 0.7 else 1), res.stderr  # its verdict: the gate's
     res = cli("upload", str(path), "--calibration", str(cal), "--store", str(store),

@@ -209,20 +209,20 @@ def test_robustness_shows_the_measured_speeds_beside_the_rules_zeros(trot_sprint
             "0.000 m/s") in text
 
 
-def test_robustness_verdict_is_uploads_gate(trot_sprint):
+def test_robustness_verdict_is_uploads_gate(trot_sprint, robot):
     from firmware_tools.runtime.store import gate_verdict
 
-    passed, line = gate_verdict(hopping_report(trot_sprint).to_dict(), trot_sprint, 0.7)
+    passed, line = gate_verdict(hopping_report(trot_sprint).to_dict(), trot_sprint, robot, 0.7)
     assert passed is False
     assert line == ("verdict: FAIL (exit 1): upload's gate: success 0% of 8 random robots (no "
                     "fall or fault, static walking, >= 70 % of the model's speed), below "
                     "--min-success 70%; 8 of 8 break the static-walking rule; as measured the "
                     "median robot walks at 0.190 m/s (95% of the model's)")
     passed, line = gate_verdict(hopping_report(trot_sprint, static_ok=True).to_dict(),
-                                trot_sprint, 0.7)
+                                trot_sprint, robot, 0.7)
     assert passed is True and line.startswith("verdict: PASS (exit 0): upload's gate: success "
                                               "100% of 8 random robots")
-    passed, line = gate_verdict({"cycles": 20, "seed": 1}, trot_sprint, 0.7)
+    passed, line = gate_verdict({"cycles": 20, "seed": 1}, trot_sprint, robot, 0.7)
     assert passed is None and line.startswith("verdict: NOT JUDGED (exit 0): no random robots")
 
 
@@ -233,7 +233,7 @@ def test_an_old_report_without_measured_speeds_is_still_read(robot):
     from firmware_tools.runtime.store import stored_robustness
     from tests.conftest import GAITS
 
-    rob = stored_robustness(load_gait(GAITS / "sprint.yaml", robot))
+    rob = stored_robustness(load_gait(GAITS / "sprint.yaml", robot), robot)
     assert rob.runs == 32 and rob.success == 0.0
     assert "scored (a fall, a fault or a static failure counts 0) p10 0.000" in rob.summary
     assert "no measured speeds in this report (made before they were stored)" in rob.summary

@@ -119,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
             # Installed as `upload --force` would: `upload` refuses a gait without a good
             # robustness report, and the shipped gaits may carry none; the demo says so.
             try:
-                check_robustness(load_gait(packaged_gait(name), robot), DEFAULT_MIN_SUCCESS)
+                check_robustness(load_gait(packaged_gait(name), robot), robot,
+                                 DEFAULT_MIN_SUCCESS)
             except UploadRefused as exc:
                 why = str(exc).split(": ", 1)[-1].split("; ", 1)[0]
                 print(f"warning: {name!r} installed as `upload --force` would ({why}); "

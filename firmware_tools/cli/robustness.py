@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
             if bar is not None:
                 bar.close()
     stored = report.to_dict()
-    passed, verdict = gate_verdict(stored, gait, args.min_success)
+    passed, verdict = gate_verdict(stored, gait, robot, args.min_success)
     if args.json:
         print(json.dumps({"gait": gait.name, **stored,
                           "verdict": {"passed": passed, "line": verdict}}))

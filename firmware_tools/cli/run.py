@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
                 print(text.replace("installed with --force", "running with --force", 1),
                       file=sys.stderr, flush=True)
         else:
-            robustness = check_robustness(gait, DEFAULT_MIN_SUCCESS, "run").summary
+            robustness = check_robustness(gait, robot, DEFAULT_MIN_SUCCESS, "run").summary
     elif args.force:
         raise UserError(f"--force is for a gait file: {args.gait!r} is installed, so upload "
                         "checked it already")

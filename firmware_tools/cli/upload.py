@@ -110,7 +110,7 @@ def robustness_line(path: Path, robot: RobotDescription, min_success: float,
 
     gait = load_gait(path, robot)
     try:
-        rob = stored_robustness(gait, command)
+        rob = stored_robustness(gait, robot, command)
     except UploadRefused as exc:  # only reachable with --force
         return f"warning: installed with --force: {exc}", True
     if rob is None:

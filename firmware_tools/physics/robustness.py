@@ -128,6 +128,9 @@ class RobustnessReport:
     #: The runtime's reach tolerance the runs were made at (rad): the figures hold for it
     #: only, and upload's gate refuses a report made at another (runtime/store.py).
     reach_tol: float | None = None
+    #: The robot the runs were made on (``{name, sha256}``, the full model fingerprint):
+    #: upload's gate refuses a report made on another robot (runtime/store.py).
+    robot: dict[str, str] | None = None
 
     def block(self, name: str) -> dict[str, Any]:
         rows = self.runs.get(name, [])
@@ -166,6 +169,8 @@ class RobustnessReport:
             out["motion_sha256"] = self.motion_sha256
         if self.reach_tol is not None:
             out["reach_tol"] = self.reach_tol
+        if self.robot is not None:
+            out["robot"] = dict(self.robot)
         for name in self.runs:
             out[name] = self.block(name)
         if "long" in self.runs and self.runs["long"]:
@@ -239,7 +244,8 @@ def robustness(gait: GaitTable, robot: RobotDescription, cycles: int = 20, rando
     if long_cycles:
         jobs.append(("long", NOMINAL, long_cycles))
     report = RobustnessReport(gait.name, gait.event, cycles, seed, motion_sha256(gait),
-                              reach_tol=physics_settings(rate, cycles).reach_tol)
+                              reach_tol=physics_settings(rate, cycles).reach_tol,
+                              robot={"name": robot.name, "sha256": robot.sha256})
     done = 0
     step = 8
     for i in range(0, len(jobs), step):

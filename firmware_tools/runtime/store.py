@@ -43,6 +43,7 @@ from firmware_tools.io.fileio import (
 )
 from firmware_tools.io.schema import Reader, describe_value, name_problem
 from firmware_tools.model.events import EVENT_NAMES, event_spec
+from firmware_tools.model.fingerprint import match_robot
 from firmware_tools.model.gait import GaitTable, gait_from_dict
 from firmware_tools.model.robot import RobotDescription
 from firmware_tools.runtime.plausibility import check_calibration
@@ -88,7 +89,8 @@ def check_gait_for_upload(gait: GaitTable, robot: RobotDescription,
     if gait.robot is None:
         raise UploadRefused(f"{where}: robot: missing, so it cannot be shown to be made for "
                             f"this robot ({robot.name}, {robot.sha256[:12]}…)")
-    # gait_from_dict(..., robot) already checked the hash and the joint limits.
+    # gait_from_dict(..., robot) already checked the geometry and the joint limits; the
+    # robustness gate (check_robustness) asks for a report made on this very robot.
     ev = simulate(gait, robot)
     if not ev.valid:
         raise UploadRefused(f"{where}: not valid in the simulator: {ev.reason}")
@@ -181,20 +183,23 @@ class Robustness:
     summary: str  # one line for the user
 
 
-def stored_robustness(gait: GaitTable, command: str = "upload") -> Robustness | None:
+def stored_robustness(gait: GaitTable, robot: RobotDescription,
+                      command: str = "upload") -> Robustness | None:
     """The gait's ``evaluation.robustness`` (written by ``robustness --write`` or an
     ``optimise --fitness robust`` recheck), checked; ``None`` when it has none.
 
-    Raises :class:`UploadRefused` when the report is damaged, has no random set, or was
-    made for other waypoints (its ``motion_sha256``): a figure that is not this gait's
-    must not let it through."""
+    Raises :class:`UploadRefused` when the report is damaged, has no random set, was
+    made for other waypoints (its ``motion_sha256``) or on another robot than ``robot``
+    (its ``robot.sha256``, the full model fingerprint): a figure that is not this gait's
+    on this robot must not let it through."""
     rep = (gait.evaluation or {}).get("robustness")
     if rep is None:
         return None
-    return read_robustness(rep, gait, command)
+    return read_robustness(rep, gait, robot, command)
 
 
-def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robustness:
+def read_robustness(rep: Any, gait: GaitTable, robot: RobotDescription,
+                    command: str = "upload") -> Robustness:
     """A robustness report (``RobustnessReport.to_dict()``, stored or just made) as the
     gate reads it, checked as :func:`stored_robustness` says; ``command`` is the one
     whose ``--force`` the refusals name (``upload``, ``run``)."""
@@ -208,6 +213,7 @@ def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robus
     if sha is not None and sha != motion_sha256(gait):
         raise UploadRefused(f"{where}: {field} was made for other waypoints (motion_sha256 "
                             f"differs); make it again: {again}")
+    check_report_robot(rep, gait, robot, where, f"{field}", again, command)
     rnd = rep.get("random")
     if not isinstance(rnd, dict) or not rnd.get("runs"):
         raise UploadRefused(f"{where}: {field}.random: missing, so the success on random "
@@ -264,13 +270,39 @@ def read_robustness(rep: Any, gait: GaitTable, command: str = "upload") -> Robus
     return Robustness(s70, runs, head + "; ".join(parts))
 
 
-def check_robustness(gait: GaitTable, min_success: float,
+def check_report_robot(rep: dict[str, Any], gait: GaitTable, robot: RobotDescription,
+                       where: str, field: str, again: str, command: str) -> None:
+    """Refuse a report made on another robot than ``robot`` (model/fingerprint.py's rule
+    on the full model fingerprint: the figures are the masses', motor's and contact's). A
+    report without ``robot`` (made before reports recorded theirs) is read as made on the
+    gait's robot: ``robustness --write`` and ``optimise --recheck`` then refused a gait made
+    for another robot than the one in use."""
+    made_on = rep.get("robot")
+    if made_on is None:
+        match = match_robot(gait.robot, robot, "model")
+        if not match.ok:
+            raise UploadRefused(f"{where}: {field}: records no robot, so it is read as made "
+                                f"on the gait's robot (as every report was before reports "
+                                f"recorded theirs), {match.problem}: {again} (or {command} "
+                                "--force)")
+        return
+    if not isinstance(made_on, dict) or not isinstance(made_on.get("sha256"), str):
+        raise UploadRefused(f"{where}: {field}.robot: must be {{name, sha256}} (the robot it "
+                            f"was made on), got {describe_value(made_on)}; make it again: "
+                            f"{again}")
+    match = match_robot(made_on, robot, "model")
+    if not match.ok:
+        raise UploadRefused(f"{where}: {field}.robot: {match.problem}: {again} (or {command} "
+                            "--force)")
+
+
+def check_robustness(gait: GaitTable, robot: RobotDescription, min_success: float,
                      command: str = "upload") -> Robustness:
     """Refuse (:class:`UploadRefused`, one line naming the gait, its figure and the
     threshold) a gait whose stored report shows less than ``min_success`` of its random
     robots succeeding, or that has no report at all; the line names ``command --force``."""
     where = str(gait.source) if gait.source else gait.name
-    rob = stored_robustness(gait, command)
+    rob = stored_robustness(gait, robot, command)
     if rob is None:
         raise UploadRefused(
             f"{where}: no robustness report (evaluation.robustness), so it is not shown to walk "
@@ -284,7 +316,8 @@ def check_robustness(gait: GaitTable, min_success: float,
     return rob
 
 
-def gate_verdict(rep: Any, gait: GaitTable, min_success: float) -> tuple[bool | None, str]:
+def gate_verdict(rep: Any, gait: GaitTable, robot: RobotDescription,
+                 min_success: float) -> tuple[bool | None, str]:
     """Upload's gate on a robustness report, as one verdict line: ``(True, "verdict: PASS
     …")`` when at least ``min_success`` of its random robots walk (no fall or fault,
     statically by the robot's rule, at >= 70 % of the model's speed), ``False`` (FAIL)
@@ -296,7 +329,7 @@ def gate_verdict(rep: Any, gait: GaitTable, min_success: float) -> tuple[bool | 
         return None, ("verdict: NOT JUDGED (exit 0): no random robots (--random 0), and "
                       "upload's gate judges the random set")
     try:
-        rob = read_robustness(rep, gait)
+        rob = read_robustness(rep, gait, robot)
     except UploadRefused as exc:
         return False, f"verdict: FAIL (exit 1): upload's gate cannot read it: {exc}"
     passed = rob.success >= min_success
@@ -336,7 +369,7 @@ def upload(path: str | Path, robot: RobotDescription, calibration: Calibration,
     with store_lock(store):
         index = read_index(store)
         if min_success is not None:
-            check_robustness(gait, min_success)
+            check_robustness(gait, robot, min_success)
         for other in index:
             if other != gait.name and other.lower() == gait.name.lower():
                 raise UploadRefused(f"{path}: name {gait.name!r} differs from the installed "
