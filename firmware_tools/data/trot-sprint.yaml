@@ -39,6 +39,7 @@ legs:
 robot:
   name: default
   sha256: 869d94a2fc3afbf21064804a608f281c14696fbc77f0e4122538a65596a8cce3
+  geometry_sha256: b9e0d24521d5619d802559f0cac102ba07c5b0ba6f29077faa10dc0df5e16e45
 provenance:
   tool: firmware-tools trot
   template: trot
