@@ -40,7 +40,7 @@ COMMANDS: dict[str, str] = {
     "upload": "install a gait into the robot's gait store (or --list it)",
     "run": "run a gait (sprint / rotation) on the servos",
     "replay": "open a .rrd in the rerun viewer (--web, --summary)",
-    "robot": "check a robot description and print its sha256",
+    "robot": "check a robot description and print its fingerprints (sha256)",
     "servos": "read every servo (torque off), list missing ones, show bus load",
     "demo": "run the whole chain on the virtual bus (make demo)",
     "jig": "draw the calibration jig and mark board at true scale (PDF, SVG, PNG)",

@@ -1,4 +1,4 @@
-"""``firmware-tools robot``: show a robot description and its content hash."""
+"""``firmware-tools robot``: show a robot description and its fingerprints."""
 
 from __future__ import annotations
 
@@ -19,7 +19,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     r = load_robot(args.robot)
     print(f"robot {r.name!r} from {r.source}")
-    print(f"  sha256 {r.sha256}")
+    print(f"  sha256 {r.sha256} (the model: a robustness report is made on it)")
+    print(f"  geometry_sha256 {r.geometry_sha256} (the leg geometry: what a gait needs)")
+    print(f"  calibration_sha256 {r.calibration_sha256} (the servo map and geometry: what a "
+          "calibration needs)")
     print(f"  legs l1={r.l1} l2={r.l2} l3={r.l3} m; mounts r1={r.r1} r2={r.r2} m, "
           f"alpha={r.alpha:.4f} rad")
     print(f"  mass body={r.m_body} kg, motor={r.m_motor} kg x 12; v_m={r.v_m} rad/s")

@@ -2,8 +2,9 @@
 # servos (11-bit frames) on can0, the rear legs on Xiaomi CyberGear servos (29-bit frames)
 # on can1. The same model section as robot.yaml, so the same sha256: gaits carry over.
 # SI units; angles in radians.
-# Every command takes --robot FILE for another one. Gait tables and
-# calibrations record this description's sha256 (see `firmware-tools robot`).
+# Every command takes --robot FILE for another one. Gait tables record this
+# description's geometry fingerprint, calibrations its servo map's and geometry's
+# (see `firmware-tools robot`; docs/DECISIONS.md "Fingerprints").
 format: firmware-tools/robot@1
 name: default
 geometry:
@@ -29,7 +30,8 @@ contact:
 simulation:
   dt: 0.005
   t_max: 10.0
-# Hardware (not part of the sha256: wiring and gains do not change the model).
+# Hardware (not part of the sha256: wiring and gains do not change the model; the
+# servo map, not the bitrates, is part of the calibration fingerprint).
 servos:
   protocol: mit                # the default; a channel or a joint may name its own
   master_id: 0                 # the host id (one byte: CyberGear's host id is one byte)

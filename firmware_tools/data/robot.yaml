@@ -1,6 +1,7 @@
 # The default robot of SPEC §1. SI units; angles in radians.
-# Every command takes --robot FILE for another one. Gait tables and
-# calibrations record this description's sha256 (see `firmware-tools robot`).
+# Every command takes --robot FILE for another one. Gait tables record this
+# description's geometry fingerprint, calibrations its servo map's and geometry's
+# (see `firmware-tools robot`; docs/DECISIONS.md "Fingerprints").
 format: firmware-tools/robot@1
 name: default
 geometry:
@@ -27,7 +28,8 @@ contact:
 simulation:
   dt: 0.005
   t_max: 10.0
-# Hardware (not part of the sha256: wiring and gains do not change the model).
+# Hardware (not part of the sha256: wiring and gains do not change the model; the
+# servo map, not the bitrates, is part of the calibration fingerprint).
 servos:
   master_id: 0
   channels:
