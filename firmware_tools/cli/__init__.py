@@ -14,14 +14,17 @@ head -1``), never 0, unless it said its outcome first (:func:`report`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
 from types import ModuleType
+from typing import TextIO
 
 from firmware_tools import __version__
-from firmware_tools.io.errors import UserError
+from firmware_tools.io.errors import OtherRobotWarning, UserError
 
 #: The subcommands: one module ``firmware_tools.cli.<name>`` each, with ``add_parser(sub)``
 #: and ``run(args)``, and its one-line help here, so that ``firmware-tools --help`` lists
@@ -38,7 +41,7 @@ COMMANDS: dict[str, str] = {
     "upload": "install a gait into the robot's gait store (or --list it)",
     "run": "run a gait (sprint / rotation) on the servos",
     "replay": "open a .rrd in the rerun viewer (--web, --summary)",
-    "robot": "check a robot description and print its sha256",
+    "robot": "check a robot description and print its fingerprints (sha256)",
     "servos": "read every servo (torque off), list missing ones, show bus load",
     "demo": "run the whole chain on the virtual bus (make demo)",
     "jig": "draw the calibration jig and mark board at true scale (PDF, SVG, PNG)",
@@ -112,7 +115,8 @@ def _main(argv: Sequence[str] | None, signals: ModuleType) -> int:
         return 130
     signals.running()
     try:
-        code = int(args._run(args) or 0)
+        with _warning_lines():
+            code = int(args._run(args) or 0)
     except UserError as exc:
         _say(f"firmware-tools {args.command}: error: {exc}")
         code = EXIT_USER_ERROR
@@ -147,6 +151,28 @@ def _say(line: str) -> None:
         print(line, file=sys.stderr)
     except (BrokenPipeError, ValueError):
         pass
+
+
+@contextlib.contextmanager
+def _warning_lines() -> Iterator[None]:
+    """While a command runs, each :class:`OtherRobotWarning` (a file made for another
+    robot, used on this one) is one ``warning:`` line on stderr, once per command however
+    often the file is read; other warnings are shown as Python shows them."""
+    seen: set[str] = set()
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", OtherRobotWarning)
+        shown = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str,
+                 lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+            if not issubclass(category, OtherRobotWarning):
+                shown(message, category, filename, lineno, file, line)
+            elif str(message) not in seen:
+                seen.add(str(message))
+                _say(f"warning: {message}")
+
+        warnings.showwarning = show
+        yield
 
 
 def _closed_stdout(code: int) -> int:
