@@ -59,45 +59,34 @@ gaits: $(STAMP)
 	$(VENV)/bin/firmware-tools trot --event sprint --out firmware_tools/data/trot-sprint.yaml
 	$(VENV)/bin/firmware-tools trot --event rotation --out firmware_tools/data/trot-rotation.yaml
 
-# Remake the shipped optimised gaits as they were made for the physical servo (v_m 3), from
-# the former shipped gaits' waypoints re-recorded for this robot (gaits/stage0/E.yaml): a
-# grounded pass, then the physics fitness (symmetric, CMA-ES, seed 0) at 6 and at 20 cycles.
-# Then the robust fitness (issue 13: the 20th percentile of the speed over 8 random robots,
-# a fall or fault counting 0; --static ignore: issue 18's static-walking rule, which no
-# two-group gait meets on random robots, docs/RESULTS.md, is left to the report). Each
-# stage's command is in its gait file's provenance. About 30 minutes on 2 cores with the
-# fast evaluator. The stored gaits' stages ran before the stance feed-forward except the
-# last (robust) one, which ran from the then-shipped gaits (gaits/stage3/*-physics20.yaml).
-OPT = $(VENV)/bin/firmware-tools optimise --symmetric --seed 0 --quiet
+# Remake the shipped gaits. sprint and rotation are crawls (issue 24: one leg in the air at a
+# time, the static rule of SPEC §6c). Stage 1, the crawl template at parameters searched on
+# the physics (benchmarks/crawl_template_search.py on the nominal robot and 11 random robots
+# of a training seed, the static bounds halved; the searches' logs are summarised in
+# docs/RESULTS.md, and --budget 1 re-makes their best point, its score in the provenance).
+# Stage 2, the robust fitness with the graded static rule (8 robots, p20), re-checked on 32
+# robots it never met (evaluation.robustness). Each stage's command is in its file's
+# provenance; about 30 minutes on 2 cores. The former shipped gaits hop, and are kept as
+# sprint-dynamic and rotation-dynamic (their chain is in 6caaa00's Makefile); a robot with
+# physics.walking: dynamic accepts them.
+OPT = $(VENV)/bin/firmware-tools optimise --quiet
+SEARCH = $(PY) benchmarks/crawl_template_search.py --budget 1 --robots 11 --tighten 0.5
+SPRINT_CRAWL = {"stride": 0.037644526489510416, "reach": 0.06507740585704794, "height": 0.11044172201852176, "lift": 0.018327830750556114, "margin": 0.03264006993042311, "max_shift": 0.001150358350041386, "hover": 0.003908002454179423, "shift_beats": 2, "swing_beats": 3, "order": ["FL", "RR", "FR", "RL"]}
+ROTATION_CRAWL = {"stride": 0.4153012577989246, "reach": 0.07941793241772407, "height": 0.11163452505047403, "lift": 0.010730682107699112, "margin": 0.030723895273977734, "max_shift": 0.025372616251065926, "hover": 0.0022549173160227353, "shift_beats": 3, "swing_beats": 6, "order": ["RL", "FL", "FR", "RR"]}
 shipped-gaits: $(STAMP)
-	$(OPT) --event rotation --fitness grounded --budget 5000 --sigma0 0.002 \
-	  --from gaits/stage0/rotation.yaml --out gaits/stage0/rotation-grounded.yaml
-	$(OPT) --event rotation --fitness physics --physics-cycles 6 --budget 150 --sigma0 0.003 \
-	  --from gaits/stage0/rotation-grounded.yaml --out gaits/stage1/rotation.yaml
-	$(OPT) --event rotation --fitness physics --physics-cycles 20 --budget 60 --sigma0 0.002 \
-	  --from gaits/stage1/rotation.yaml --out gaits/stage3/rotation-physics20.yaml --name rotation
-	$(OPT) --event rotation --fitness robust --static ignore --robots 8 --physics-cycles 6 \
-	  --budget 150 --sigma0 0.002 --recheck 32 --from gaits/stage3/rotation-physics20.yaml \
-	  --out firmware_tools/data/rotation.yaml --name rotation \
-	  --history gaits/rotation.history.csv --plot gaits/rotation.history.png
-	$(OPT) --event sprint --fitness grounded --budget 5000 --sigma0 0.002 \
-	  --from gaits/stage0/sprint.yaml --out gaits/stage0/sprint-grounded.yaml
-	$(OPT) --event sprint --fitness physics --physics-cycles 6 --budget 150 --sigma0 0.003 \
-	  --from gaits/stage0/sprint-grounded.yaml --out gaits/stage1/sprint.yaml
-	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 60 --sigma0 0.002 \
-	  --from gaits/stage1/sprint.yaml --out gaits/stage1/sprint-20.yaml
-	$(OPT) --event sprint --fitness physics --physics-cycles 6 --budget 1500 --sigma0 0.005 \
-	  --from gaits/stage1/sprint-20.yaml --out gaits/stage2/sprint.yaml
-	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.003 \
-	  --from gaits/stage2/sprint.yaml --out gaits/stage2/sprint-20.yaml
-	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.002 \
-	  --from gaits/stage2/sprint-20.yaml --out gaits/stage2/sprint-20b.yaml
-	$(OPT) --event sprint --fitness physics --physics-cycles 20 --budget 200 --sigma0 0.002 \
-	  --from gaits/stage2/sprint-20b.yaml --out gaits/stage3/sprint-physics20.yaml --name sprint
-	$(OPT) --event sprint --fitness robust --static ignore --robots 8 --physics-cycles 10 \
-	  --budget 300 --sigma0 0.002 --recheck 32 --from gaits/stage3/sprint-physics20.yaml \
-	  --out firmware_tools/data/sprint.yaml --name sprint \
-	  --history gaits/sprint.history.csv --plot gaits/sprint.history.png
+	$(SEARCH) --event sprint --seed 202 --start '$(SPRINT_CRAWL)' --name sprint \
+	  --out gaits/crawl/sprint-template.yaml
+	$(OPT) --event sprint --fitness robust --static graded --robots 8 --physics-cycles 4 \
+	  --budget 200 --sigma0 0.002 --seed 0 --recheck 32 --from gaits/crawl/sprint-template.yaml \
+	  --out gaits/crawl/sprint-robust.yaml --name sprint
+	cp gaits/crawl/sprint-robust.yaml firmware_tools/data/sprint.yaml
+	$(SEARCH) --event rotation --seed 203 --start '$(ROTATION_CRAWL)' --name rotation \
+	  --out gaits/crawl/rotation-template.yaml
+	$(OPT) --event rotation --fitness robust --static graded --robots 8 --physics-cycles 4 \
+	  --budget 200 --sigma0 0.002 --seed 0 --recheck 32 \
+	  --from gaits/crawl/rotation-template.yaml --out gaits/crawl/rotation-robust.yaml \
+	  --name rotation
+	cp gaits/crawl/rotation-robust.yaml firmware_tools/data/rotation.yaml
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

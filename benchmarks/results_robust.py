@@ -51,10 +51,11 @@ def _kp_robot(robot: RobotDescription, kp: float) -> RobotDescription:
 
 
 def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cycles: int,
-            executor: object, evaluator: str = "fast", seed: int = HELD_OUT_SEED) -> dict:
+            executor: object, evaluator: str = "fast", seed: int = HELD_OUT_SEED,
+            kp_scan: bool = True) -> dict:
     held = random_set(robot, robots, seed)
     jobs = [(gait, robot, cycles, 200.0, p) for p in held]
-    kps = [round(19.0 + 0.1 * i, 1) for i in range(21)]
+    kps = [round(19.0 + 0.1 * i, 1) for i in range(21)] if kp_scan else []
     jobs += [(gait, _kp_robot(robot, kp), cycles, 200.0, NOMINAL) for kp in kps]
     jobs.append((gait, robot, 60, 200.0, NOMINAL))
     t0 = time.perf_counter()
@@ -62,7 +63,7 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
     held_res, kp_res, long = res[:robots], res[robots:robots + len(kps)], res[-1]
     speeds = np.array([real_speed(r) for r in held_res])
     dyn = np.array([dynamic_speed(r) for r in held_res])
-    kp_speeds = np.array([dynamic_speed(r) for r in kp_res])
+    kp_speeds = np.array([dynamic_speed(r) for r in kp_res]) if kps else np.full(1, math.nan)
     kp_med = float(np.median(kp_speeds))
     lo, hi = (float(np.quantile(kp_speeds, q)) for q in (0.1, 0.9))
     def med(key: str) -> float:
@@ -76,6 +77,9 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
         "static_failures": int(sum(not r.static_ok for r in held_res)),
         "loaded": [med(f"loaded_{i}") for i in range(5)],
         "flight": med("flight"), "outside": med("outside_support"),
+        "margin": med("static_margin"),
+        "median_measured": float(np.median([r.speed for r in held_res
+                                            if math.isfinite(r.speed)] or [math.nan])),
         "longest_flight": max((r.longest_flight for r in held_res
                                if math.isfinite(r.longest_flight)), default=math.nan),
         "median_dynamic": float(np.median(dyn)), "p20_dynamic": float(np.quantile(dyn, 0.2)),
@@ -84,7 +88,8 @@ def measure(name: str, gait: GaitTable, robot: RobotDescription, robots: int, cy
         "median": float(np.median(speeds)), "p20": float(np.quantile(speeds, 0.2)),
         "model": float(held_res[0].model_speed),
         "kp_median": kp_med,
-        "kp_spread": (max(kp_med - lo, hi - kp_med) / kp_med) if kp_med > 0 else math.inf,
+        "kp_spread": ((max(kp_med - lo, hi - kp_med) / kp_med) if kp_med > 0 else math.inf)
+        if kps else math.nan,
         "long_yaw": math.degrees(long.yaw), "long_ratio": long.ratio, "long_fell": long.fell,
         "long_reason": long.reason, "seconds": time.perf_counter() - t0,
     }
@@ -127,13 +132,19 @@ def table(rows: list[dict], robots: int, cycles: int, seed: int = HELD_OUT_SEED)
             "robots, fractions of the gait's control ticks; a foot is loaded above 5 % of a "
             "quarter of the robot's weight):", "",
             "| gait | 0 feet loaded (flight) | 1 | 2 | 3 | 4 | CG outside the loaded support "
-            "| longest flight (worst robot) | static failures |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "| static margin (mm) | longest flight (worst robot) | static failures |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ld = r["loaded"]
         out.append(f"| {r['name']} | {ld[0]:.1%} | {ld[1]:.1%} | {ld[2]:.1%} | {ld[3]:.1%} | "
-                   f"{ld[4]:.1%} | {r['outside']:.1%} | {r['longest_flight'] * 1000:.0f} ms | "
-                   f"{r['static_failures']} / {robots} |")
+                   f"{ld[4]:.1%} | {r['outside']:.1%} | {r['margin'] * 1000:+.1f} | "
+                   f"{r['longest_flight'] * 1000:.0f} ms | {r['static_failures']} / {robots} |")
+    out += ["", "The static margin: how far inside the loaded feet's support the CG stays on "
+            "95 % of a run's ticks (physics/support.py `static_margin`; negative: outside "
+            "more often than that), median over the robots. Median speed as measured (not "
+            "zeroed for a failure): "
+            + "; ".join(f"{r['name']} {r['median_measured']:.4f} "
+                        f"{unit.get(r['event'], '')}" for r in rows) + "."]
     return "\n".join(out)
 
 
@@ -150,6 +161,8 @@ def main() -> None:
                     help=f"seed of the held-out robots ({HELD_OUT_SEED}; another one checks "
                     "that the table is not one lucky set)")
     ap.add_argument("--write", action="store_true", help="write docs/RESULTS.md")
+    ap.add_argument("--no-kp-scan", action="store_true",
+                    help="leave out the run_kp scan (issue 13's; 21 runs per gait)")
     args = ap.parse_args()
     robot = load_robot()
     named = [g.split("=", 1) for g in args.gait] or [
@@ -160,7 +173,7 @@ def main() -> None:
         for name, path in named:
             gait = load_gait(Path(path), robot)
             rows.append(measure(name, gait, robot, args.robots, args.cycles, ex, args.evaluator,
-                                args.seed))
+                                args.seed, not args.no_kp_scan))
             r = rows[-1]
             print(f"{name}: dynamic success {r['success_dynamic']:.0%} (with the static rule "
                   f"{r['success']:.0%}), median {r['median_dynamic']:.4f}, kp spread "

@@ -139,7 +139,8 @@ def test_a_mass_change_keeps_the_calibration_and_evaluates_with_one_warning(
 def test_a_mass_change_plays_the_gait_on_the_physics(heavy, capsys):
     """Played and judged (the shipped sprint hops: its verdict is FAIL, exit 1), not
     refused (exit 2)."""
-    assert main(["physics", "sprint", "--robot", str(heavy), "--cycles", "1"]) == 1
+    # the hopping sprint: exit 1 is its own FAIL verdict (static walking), not a refusal
+    assert main(["physics", "sprint-dynamic", "--robot", str(heavy), "--cycles", "1"]) == 1
     out, err = capsys.readouterr()
     assert lines(out)[-1].startswith("verdict: FAIL (exit 1)")
     assert len(lines(err)) == 1 and lines(err)[0].startswith("warning: ") \
@@ -151,16 +152,16 @@ def test_upload_force_on_another_mass_says_each_thing_once(tmp_path, robot, heav
     on the default robot) is kept; the report, made on the default robot, is not this
     robot's: --force installs it with that warning."""
     cal = Calibration.identity(robot).save(tmp_path / "cal.yaml")
-    args = ["upload", "sprint", "--robot", str(heavy), "--calibration", str(cal),
+    args = ["upload", "sprint-dynamic", "--robot", str(heavy), "--calibration", str(cal),
             "--store", str(tmp_path / "store")]
     assert main([*args, "--force"]) == 0
     err = lines(capsys.readouterr().err)
     assert len(err) == 3, err
-    assert sum("sprint.yaml: made for robot 'default'" in x for x in err) == 1
+    assert sum("sprint-dynamic.yaml: made for robot 'default'" in x for x in err) == 1
     assert sum("cal.yaml: made for robot 'default'" in x for x in err) == 1
     assert "evaluation.robustness: records no robot, so it is read as made on the gait's " \
         "robot" in err[2] and err[2].startswith("warning: installed with --force")
-    assert (tmp_path / "store" / "sprint.yaml").exists()
+    assert (tmp_path / "store" / "sprint-dynamic.yaml").exists()
 
 
 # ---------------------------------------------- the robustness report is this robot's

@@ -145,3 +145,47 @@ def test_demo_and_evaluate_run_from_an_empty_folder(installed, tmp_path):
         assert not bad, f"written inside the installed package {d}: {sorted(bad)}"
         assert before_pkg[d].keys() <= after.keys()  # nothing removed either
     assert snapshot(REPO_ROOT, skip_caches=True) == before_src, "the source tree changed"
+
+
+def quick_start_lines() -> list[str]:
+    """The README's "Quick start" block, line by line, comments cut."""
+    text = (REPO_ROOT / "README.md").read_text()
+    block = text.split("## Quick start", 1)[1].split("\n\n", 2)[1]
+    lines = [ln.strip().split("  #", 1)[0].strip() for ln in block.splitlines()]
+    return [ln for ln in lines if ln]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 24 item 6: the shipped crawls walk statically on the nominal robot but on "
+    "50-62 % of random robots (docs/RESULTS.md), below upload's 70 %, so the quick start "
+    "still uploads the sprint with --force"))
+def test_the_quick_start_needs_no_force():
+    assert not any("--force" in ln for ln in quick_start_lines())
+
+
+def test_the_readme_quick_start_runs_line_by_line(installed, tmp_path):
+    """Issue 26 item 5: every line of the quick start, in order, in an empty folder with
+    the installed package, exits 0 (the install line is the fixture's own)."""
+    import shlex
+
+    py, env, tmp = installed
+    exe = py.with_name("firmware-tools")
+    lines = quick_start_lines()
+    assert lines[0].startswith("pip install . -c requirements-dev.lock")
+    cwd = tmp_path / "empty"
+    cwd.mkdir()
+    ran = 0
+    for line in lines[1:]:
+        for part in line.split("&&"):
+            words = shlex.split(part)
+            if words[0] == "cd":
+                cwd = cwd / words[1]
+                continue
+            assert words[0] == "firmware-tools", line
+            res = subprocess.run([str(exe), *words[1:]], cwd=cwd, env=env, capture_output=True,
+                                 text=True, timeout=600, stdin=subprocess.DEVNULL)
+            assert res.returncode == 0, f"{part}: exit {res.returncode}\n{res.stdout}\n" \
+                f"{res.stderr}"
+            assert "Traceback" not in res.stderr, part
+            ran += 1
+    assert ran >= 7

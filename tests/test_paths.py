@@ -47,10 +47,12 @@ def test_the_tests_per_user_folder_is_a_temporary_one():
 
 
 def test_shipped_files_are_package_data():
-    for name in ("robot", "jig", "trot-sprint", "trot-rotation", "sprint", "rotation"):
+    for name in ("robot", "jig", "trot-sprint", "trot-rotation", "sprint", "rotation",
+                 "sprint-dynamic", "rotation-dynamic"):
         assert paths.packaged(f"{name}.yaml").is_file(), name
     assert PACKAGE_DATA.parent.name == "firmware_tools" and PACKAGE_DATA.name == "data"
-    assert paths.packaged_gaits() == ["rotation", "sprint", "trot-rotation", "trot-sprint"]
+    assert paths.packaged_gaits() == ["rotation", "rotation-dynamic", "sprint", "sprint-dynamic",
+                                      "trot-rotation", "trot-sprint"]
     assert paths.is_packaged(paths.packaged("sprint.yaml"))
     assert not paths.is_packaged(None) and not paths.is_packaged(Path("robot.yaml"))
 
@@ -60,7 +62,8 @@ def test_gait_names_resolve_to_shipped_gaits_and_paths_stay_paths(empty_cwd):
     assert paths.gait_file("trot-rotation") == paths.packaged("trot-rotation.yaml")
     assert paths.gait_file("sprint.yaml") == Path("sprint.yaml")  # a file name, even missing
     with pytest.raises(FileFormatError, match=r"^nothing: no such file, and no shipped gait "
-                       r"of that name \(shipped: rotation, sprint, trot-rotation, trot-sprint\)"):
+                       r"of that name \(shipped: rotation, rotation-dynamic, sprint, "
+                       r"sprint-dynamic, trot-rotation, trot-sprint\)"):
         paths.gait_file("nothing")
     (empty_cwd / "nothing").write_text("mine")  # unless there is such a file
     assert paths.gait_file("nothing") == Path("nothing")

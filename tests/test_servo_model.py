@@ -281,11 +281,12 @@ def test_physics_result_and_cli_carry_the_feasibility_and_convergence(robot, tro
     assert lines[1].startswith("feasibility: peak torque") and "impact" in lines[1]
 
 
-@pytest.mark.parametrize("name", ["trot-sprint", "trot-rotation", "sprint", "rotation"])
+@pytest.mark.parametrize("name", ["trot-sprint", "trot-rotation", "sprint-dynamic",
+                                  "rotation-dynamic"])
 def test_the_trots_and_shipped_gaits_converge_at_half_the_timestep(robot, name):
     from firmware_tools.model.gait import load_gait
     from tests.conftest import GAITS
 
-    c = convergence(load_gait(GAITS / f"{name}-dynamic.yaml", robot), robot, cycles=20)
+    c = convergence(load_gait(GAITS / f"{name}.yaml", robot), robot, cycles=20)
     assert c.passed, c.format()
     assert c.speed_diff <= 0.10 and c.ratio_diff <= 0.10

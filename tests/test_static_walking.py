@@ -374,16 +374,14 @@ def test_the_robustness_report_counts_a_static_failure_as_a_failure():
     assert "static walking FAILED: no foot loaded 30.0%" in text
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 18 item 3 (the lead's): the shipped gaits hop; at 20 cycles on the nominal robot "
-    "the sprint has no foot loaded 15.3 % of its ticks and its CG outside the loaded "
-    "support 73 % (the rotation 5.9 % / 8.1 %; the sprint trot 0 % / 40 %), against the "
-    "2 % / 5 % bounds"))
 @pytest.mark.parametrize("name", ["sprint", "rotation"])
 def test_the_shipped_gaits_walk_statically(robot, name):
+    """The shipped sprint and rotation are crawls (issue 24): on the nominal robot they
+    meet the static-walking rule over 20 cycles (the hopping gaits, shipped as
+    sprint-dynamic and rotation-dynamic, do not: the upload tests)."""
     from firmware_tools.model.gait import load_gait
     from firmware_tools.physics.fast import fast_check
 
-    res = fast_check(load_gait(GAITS / f"{name}-dynamic.yaml", robot), robot, cycles=20,
+    res = fast_check(load_gait(GAITS / f"{name}.yaml", robot), robot, cycles=20,
                      feasibility=False)
     assert res.static_ok, res.static_reason

@@ -113,7 +113,7 @@ def test_a_held_lock_makes_an_upload_wait_then_refuse(tmp_path, robot, cal, monk
 ])
 def test_unusable_names_are_refused_and_the_store_kept(tmp_path, robot, cal, name, words):
     store = tmp_path / "store"
-    upload(GAITS / "sprint-dynamic.yaml", robot, cal, store)
+    upload(GAITS / "sprint.yaml", robot, cal, store)
     before = {p.name: p.read_bytes() for p in store.iterdir()}
     with pytest.raises(UserError, match=words):
         upload(gait_named(tmp_path, name), robot, cal, store)
@@ -133,7 +133,7 @@ def write_index(store, text):
 
 
 def entry(name="sprint", file="sprint.yaml", sha=None, event="sprint"):
-    sha = sha or hashlib.sha256((GAITS / "sprint-dynamic.yaml").read_bytes()).hexdigest()
+    sha = sha or hashlib.sha256((GAITS / "sprint.yaml").read_bytes()).hexdigest()
     return f"  {name}:\n    file: {file}\n    sha256: {sha}\n    event: {event}\n"
 
 
@@ -156,14 +156,14 @@ HEAD = "format: firmware-tools/store@1\ngaits:\n"
 def test_a_bad_index_is_one_line_for_list_run_and_upload(tmp_path, capsys, text, words):
     store = tmp_path / "store"
     write_index(store, text)
-    (store / "sprint.yaml").write_bytes((GAITS / "sprint-dynamic.yaml").read_bytes())
+    (store / "sprint.yaml").write_bytes((GAITS / "sprint.yaml").read_bytes())
     before = (store / INDEX).read_bytes()
     cal = tmp_path / "cal.yaml"
     Calibration.identity(load_robot()).save(cal)
     for argv in (["upload", "--list", "--store", str(store)],
                  ["run", "sprint", "--store", str(store), "--calibration", str(cal),
                   "--bus", "virtual"],
-                 ["upload", str(GAITS / "rotation-dynamic.yaml"), "--store", str(store),
+                 ["upload", str(GAITS / "rotation.yaml"), "--store", str(store),
                   "--calibration", str(cal)]):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
@@ -175,13 +175,13 @@ def test_a_bad_index_is_one_line_for_list_run_and_upload(tmp_path, capsys, text,
 def test_run_name_means_the_store_and_dot_slash_means_a_file(tmp_path, robot, cal,
                                                             monkeypatch):
     store = tmp_path / "store"
-    upload(GAITS / "sprint-dynamic.yaml", robot, cal, store)
+    upload(GAITS / "sprint.yaml", robot, cal, store)
     monkeypatch.chdir(tmp_path)
     # A file named like the stored gait, in the current folder: not what `sprint` means.
-    (tmp_path / "sprint").write_text((GAITS / "rotation-dynamic.yaml").read_text())
+    (tmp_path / "sprint").write_text((GAITS / "rotation.yaml").read_text())
     assert resolve("sprint", store, robot).name == "sprint"
     assert resolve("./sprint", store, robot).name == "rotation"
-    assert resolve(str(GAITS / "rotation-dynamic.yaml"), store, robot).name == "rotation"
+    assert resolve(str(GAITS / "rotation.yaml"), store, robot).name == "rotation"
     with pytest.raises(UserError, match="no gait 'rotation' in the store"):
         resolve("rotation", store, robot)
     with pytest.raises(UserError, match=r"give a file \(./FILE or FILE.yaml\)"):
@@ -190,7 +190,7 @@ def test_run_name_means_the_store_and_dot_slash_means_a_file(tmp_path, robot, ca
 
 def test_a_stored_file_changed_after_upload_is_refused(tmp_path, robot, cal):
     store = tmp_path / "store"
-    upload(GAITS / "sprint-dynamic.yaml", robot, cal, store)
+    upload(GAITS / "sprint.yaml", robot, cal, store)
     f = store / "sprint.yaml"
     f.write_text(f.read_text().replace("name: sprint", "name: sprint  # edited"))
     with pytest.raises(UserError, match="does not match the sha256 recorded at upload"):
@@ -201,9 +201,9 @@ def test_a_symlinked_store_file_outside_is_read_only_through_the_sha(tmp_path, r
     # The entry's file may only be <name>.yaml in the store; even a symlink there must
     # still match the recorded hash, so swapping the target is refused.
     store = tmp_path / "store"
-    upload(GAITS / "sprint-dynamic.yaml", robot, cal, store)
+    upload(GAITS / "sprint.yaml", robot, cal, store)
     outside = tmp_path / "outside.yaml"
-    outside.write_text((GAITS / "rotation-dynamic.yaml").read_text())
+    outside.write_text((GAITS / "rotation.yaml").read_text())
     (store / "sprint.yaml").unlink()
     os.symlink(outside, store / "sprint.yaml")
     with pytest.raises(UserError, match="does not match the sha256"):

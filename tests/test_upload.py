@@ -46,7 +46,7 @@ def refused(setup, data_or_path, words, calibration=None, options=()):
 
 
 def gait_data(name="trot-sprint"):
-    return yaml.safe_load((GAITS / f"{name}-dynamic.yaml").read_text())
+    return yaml.safe_load((GAITS / f"{name}.yaml").read_text())
 
 
 def test_installs_and_lists(setup):
@@ -55,10 +55,11 @@ def test_installs_and_lists(setup):
               str(store), "--force")
     assert res.returncode == 0
     res = cli("upload", "--list", "--store", str(store))
-    score = gait_data("sprint")["evaluation"]["score"]
-    assert "trot-sprint" in res.stdout and "sprint " in res.stdout
+    score = gait_data("sprint-dynamic")["evaluation"]["score"]
+    assert "trot-sprint" in res.stdout and "sprint-dynamic " in res.stdout
     assert f"{score:+.4f}" in res.stdout.splitlines()[0]  # sprint's own line, with its score
-    assert (store / "sprint.yaml").read_bytes() == (GAITS / "sprint-dynamic.yaml").read_bytes()
+    assert (store / "sprint-dynamic.yaml").read_bytes() == \
+        (GAITS / "sprint-dynamic.yaml").read_bytes()
 
 
 def test_refuses_an_invalid_file(setup):
@@ -117,7 +118,7 @@ def test_installs_a_shipped_gait_by_name(setup):
     tmp, cal, store = setup
     res = cli("upload", "rotation", "--calibration", str(cal), "--store", str(store), "--force")
     assert res.returncode == 0, res.stderr
-    assert (store / "rotation.yaml").read_bytes() == (GAITS / "rotation-dynamic.yaml").read_bytes()
+    assert (store / "rotation.yaml").read_bytes() == (GAITS / "rotation.yaml").read_bytes()
 
 
 # ------------------------------------------------------------------ the robustness gate
@@ -169,8 +170,8 @@ def test_a_gait_without_a_report_is_refused_with_how_to_make_one(setup):
 def test_the_shipped_gaits_are_refused_for_breaking_the_static_rule(setup):
     """They carry their robustness report (issue 13), and they hop: no random robot passes
     the static-walking rule (issue 18, docs/RESULTS.md), so the gate refuses them."""
-    for name in ("sprint", "rotation"):
-        refused(setup, GAITS / f"{name}-dynamic.yaml", "success 0% of 32 random robots at 70 % of "
+    for name in ("sprint-dynamic", "rotation-dynamic"):
+        refused(setup, GAITS / f"{name}.yaml", "success 0% of 32 random robots at 70 % of "
                 "the model's speed, below the threshold 70% (--min-success)")
 
 
@@ -244,7 +245,7 @@ def test_force_installs_a_refused_gait_with_a_warning(setup, robot):
         warning = res.stderr.strip().splitlines()
         assert len(warning) == 1 and warning[0].startswith("warning: installed with --force")
         assert words in warning[0]
-    assert {"rob.yaml", "rotation.yaml"} <= {p.name for p in store.iterdir()}
+    assert {"rob.yaml", "rotation-dynamic.yaml"} <= {p.name for p in store.iterdir()}
 
 
 def test_refuses_a_report_made_for_other_waypoints(setup, robot):

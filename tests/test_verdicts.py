@@ -441,8 +441,10 @@ def test_run_file_applies_uploads_gate(monkeypatch, capsys, tmp_path, robot, arm
     low = with_report(tmp_path, robot, success=0.5, name="low")
     bare = GAITS / "trot-sprint.yaml"
     for path, words in ((low, "success 50% of 8 random robots at 70 % of the model's speed, "
-                               "below the threshold 70% (--min-success); improve it (optimise "
-                               "--fitness robust) or run --force"),
+                               "below the threshold 70% (--min-success) (no fall or fault, "
+                               "static walking, >= 70 % of the model's speed): make it walk on "
+                               "more robots: optimise --fitness robust --static graded --from "
+                               "low; or run --force"),
                         (bare, "no robustness report (evaluation.robustness)")):
         assert main(["run", str(path), *base]) == 2
         (line,) = capsys.readouterr().err.strip().splitlines()
