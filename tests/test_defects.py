@@ -390,7 +390,7 @@ def test_physics_rejects_a_nonsense_rate_in_one_line(capsys, tmp_path, rate):
 
 
 def test_physics_runs_at_500_hz(capsys):
-    assert main(["physics", "sprint", "--rate", "500", "--cycles", "1", "--json"]) == 1
+    assert main(["physics", "sprint-dynamic", "--rate", "500", "--cycles", "1", "--json"]) == 1
     res = json.loads(capsys.readouterr().out)
     assert res["cycles"] == 1 and not res["fell"]
     assert not res["verdict"]["passed"] and not res["static_ok"]  # the sprint hops

@@ -24,7 +24,7 @@ from firmware_tools.export.table import fixed_gait, to_binary
 from firmware_tools.io.errors import UserError
 from firmware_tools.io.paths import packaged_gait
 from firmware_tools.model.gait import load_gait, make_gait
-from firmware_tools.model.templates import crawl_gait
+from firmware_tools.model.templates import CrawlShape, crawl_gait
 from tests.conftest import GAITS
 
 STEP = 1e-4
@@ -162,15 +162,18 @@ def _phase_bytes(ph):
 
 @pytest.fixture(scope="module")
 def crawl(robot, tmp_path_factory):
-    """The sprint crawl (4 one-leg groups, sync sequence, motion beat), as a file."""
-    gait = crawl_gait(robot, "sprint")
+    """A sprint crawl (4 one-leg groups in the lateral sequence, 3 + 6 beats a window: K =
+    36, sync sequence, motion beat), as a file."""
+    gait = crawl_gait(robot, "sprint", order=("RL", "FL", "RR", "FR"), shape=CrawlShape(3, 6),
+                      margin=0.025, max_shift=0.03)
     return load_gait(gait.save(tmp_path_factory.mktemp("crawl") / "crawl.yaml"), robot)
 
 
 def test_c_header_compiles_and_prints_the_gait_back(tmp_path, robot):
     gait = load_gait(packaged_gait("rotation-dynamic"), robot)
     header = tmp_path / "gait.h"
-    _export(tmp_path, "rotation", "--format", "c", "--out", str(header), "--name", "g")
+    _export(tmp_path, "rotation-dynamic", "--format", "c", "--out", str(header), "--name",
+            "g")
     got = _compile_and_run(tmp_path, header)
     k = gait.K
     assert int(got["K"]) == k == 7
@@ -276,7 +279,7 @@ def _parse_binary(data):
 def test_binary_parses_back_with_its_crcs(tmp_path, robot):
     gait = load_gait(packaged_gait("sprint-dynamic"), robot)
     out = tmp_path / "gait.bin"
-    _export(tmp_path, "sprint", "--out", str(out))
+    _export(tmp_path, "sprint-dynamic", "--out", str(out))
     b = _parse_binary(out.read_bytes())
     assert b["name"] == gait.name and b["k"] == gait.K and b["flags"] == 0
     assert b["step"] == pytest.approx(STEP, rel=1e-12)
@@ -294,7 +297,7 @@ def test_binary_with_calibration_carries_it(tmp_path, robot):
     cal = Calibration(np.full((4, 3), 0.25), -np.ones((4, 3), dtype=int), robot.reference())
     cal_path = cal.save(tmp_path / "cal.yaml")
     out = tmp_path / "gait.bin"
-    _export(tmp_path, "rotation", "--format", "bin", "--out", str(out), "--calibration",
+    _export(tmp_path, "rotation-dynamic", "--format", "bin", "--out", str(out), "--calibration",
             str(cal_path))
     b = _parse_binary(out.read_bytes())
     gait = load_gait(packaged_gait("rotation-dynamic"), robot)
@@ -325,7 +328,7 @@ def test_the_table_crc_covers_the_phases(robot, crawl):
 
 def test_a_flipped_byte_breaks_the_file_crc(tmp_path):
     out = tmp_path / "gait.bin"
-    _export(tmp_path, "rotation", "--out", str(out))
+    _export(tmp_path, "rotation-dynamic", "--out", str(out))
     data = bytearray(out.read_bytes())
     data[HEADER.size + 5] ^= 0x01
     (file_crc,) = struct.unpack_from("<I", data, len(data) - 4)
@@ -338,7 +341,8 @@ def test_out_of_range_servo_angle_names_leg_waypoint_joint(tmp_path, robot, caps
     cal_path = Calibration(offset, np.ones((4, 3), dtype=int), robot.reference()).save(
         tmp_path / "cal.yaml")
     out = tmp_path / "gait.h"
-    code = main(["export", "rotation", "--out", str(out), "--calibration", str(cal_path)])
+    code = main(["export", "rotation-dynamic", "--out", str(out), "--calibration",
+                 str(cal_path)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and not out.exists()
     assert "leg RL, waypoint 0, joint q3" in err[0] and "int16" in err[0]
@@ -354,11 +358,11 @@ def test_out_of_range_model_angle_is_refused(robot):
 
 
 def test_format_from_suffix_or_one_line_error(tmp_path, capsys):
-    code = main(["export", "rotation", "--out", str(tmp_path / "gait.txt")])
+    code = main(["export", "rotation-dynamic", "--out", str(tmp_path / "gait.txt")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--format" in err[0]
-    _export(tmp_path, "rotation", "--out", str(tmp_path / "gait.h"))
-    assert "#define ROTATION_K 7" in (tmp_path / "gait.h").read_text()
+    _export(tmp_path, "rotation-dynamic", "--out", str(tmp_path / "gait.h"))
+    assert "#define ROTATION_DYNAMIC_K 7" in (tmp_path / "gait.h").read_text()
 
 
 def test_servo_map_with_two_channels_is_exported(tmp_path, robot):
@@ -369,7 +373,7 @@ def test_servo_map_with_two_channels_is_exported(tmp_path, robot):
     two = tmp_path / "robot.yaml"
     two.write_text(text)
     out = tmp_path / "gait.bin"
-    _export(tmp_path, "rotation", "--out", str(out), "--robot", str(two))
+    _export(tmp_path, "rotation-dynamic", "--out", str(out), "--robot", str(two))
     b = _parse_binary(out.read_bytes())
     assert b["channel"].tolist() == [[0, 0, 0], [0, 0, 0], [1, 1, 1], [0, 0, 0]]
     assert b["id"][2].tolist() == [21, 22, 23]

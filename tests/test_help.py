@@ -23,7 +23,9 @@ def raw_help(capsys, *argv: str) -> str:
 
 
 def help_text(capsys, *argv: str) -> str:
-    return " ".join(raw_help(capsys, *argv).split())  # argparse's line breaks undone
+    """The help with argparse's line breaks undone (also those after a hyphen, which
+    textwrap breaks at: ``sprint-`` / ``dynamic``)."""
+    return re.sub(r"(\w)- (\w)", r"\1-\2", " ".join(raw_help(capsys, *argv).split()))
 
 
 def listed_options(capsys, *argv: str) -> set[str]:

@@ -165,8 +165,9 @@ def test_a_format_one_file_cannot_carry_other_phases_or_motion(trot_sprint):
 
 # ------------------------------------------------------------- the sequence rule
 def test_the_sequence_rule_moves_in_beats_and_lifts_off_in_the_stated_order():
-    rp = CrawlShape(1, 2).rp()  # K = 12: touch-down 0, lift-off 10, raised 11
-    ph = crawl_phases(rp, ("RL", "FL", "RR", "FR"))
+    shape = CrawlShape(1, 2)  # K = 12: touch-down 0, lift-off 9, raised 10, hovering 11
+    rp = shape.rp()
+    ph = crawl_phases(rp, ("RL", "FL", "RR", "FR"), shape.lead)
     eng = GaitEngine(rp, "sequence", ph)
     order = []
     for _ in range(48):
@@ -184,17 +185,18 @@ def test_the_sequence_rule_moves_in_beats_and_lifts_off_in_the_stated_order():
     # Four one-leg groups all at their lift-off waypoint: under the pair rule each sees the
     # others grounded in the snapshot and all four leave at once; under the sequence rule
     # only the group on turn does.
-    eng = GaitEngine(rp, "pair", Phases(((0,), (1,), (2,), (3,)), (10, 10, 10, 10)))
+    eng = GaitEngine(rp, "pair", Phases(((0,), (1,), (2,), (3,)), (9, 9, 9, 9)))
     eng.advance(np.ones(4, dtype=bool))
     assert int((~eng.grounded).sum()) == 4
-    eng = GaitEngine(rp, "sequence", Phases(((0,), (1,), (2,), (3,)), (10, 10, 10, 10)))
+    eng = GaitEngine(rp, "sequence", Phases(((0,), (1,), (2,), (3,)), (9, 9, 9, 9)))
     events = eng.advance(np.ones(4, dtype=bool))
     assert [LEGS[e.leg] for e in events if e.kind == "lift-off"] == ["FL"]
 
 
 def test_a_controlled_stop_lands_a_swinging_leg_under_the_sequence_rule():
-    rp = CrawlShape(1, 2).rp()
-    eng = GaitEngine(rp, "sequence", crawl_phases(rp))
+    shape = CrawlShape(1, 2)
+    rp = shape.rp()
+    eng = GaitEngine(rp, "sequence", crawl_phases(rp, lead=shape.lead))
     for _ in range(2):
         eng.advance(np.ones(4, dtype=bool))
     swinging = np.flatnonzero(~eng.grounded)
@@ -235,7 +237,8 @@ def test_the_crawl_is_statically_stable_in_the_model(robot, crawls):
         ev = simulate(gait, robot)
         assert ev.valid and ev.speed > 0, event
         assert ev.stability_penalty == 0.0 and ev.ground_penalty == 0.0, event
-        assert gait.provenance["min_margin"] > robot.d_zs, event
+        # SPEC §6: no penalty while the CG is within d_zs of the support triangle
+        assert gait.provenance["min_margin"] > -robot.d_zs, event
         assert ev.max_level < 1e-3 and ev.max_slip < robot.slip_tol, event
         lifted = []
 
@@ -247,10 +250,25 @@ def test_the_crawl_is_statically_stable_in_the_model(robot, crawls):
         assert lifted == list(gait.provenance["order"]), event
 
 
-def test_the_crawls_speed_is_its_stride_over_its_cycle(robot, crawls):
-    """An independent figure: the template moves the body ``stride`` per cycle by design,
-    so the speed formula (sum of the groups' stance travel over G - 1) must give it."""
+def test_the_crawl_template_walks_statically_on_the_nominal_robots_physics(robot, crawls):
+    """Issue 24 item 3: the template, at its defaults, meets the static-walking rule on the
+    default robot's physics over 20 cycles (and walks: no fall, no fault)."""
+    pytest.importorskip("mujoco")
+    from firmware_tools.physics.fast import fast_check
+
     for event, gait in crawls.items():
+        res = fast_check(gait, robot, cycles=20, feasibility=False)
+        assert not res.fell and res.reason is None, (event, res.format())
+        assert res.static_ok, (event, res.format_support())
+        assert res.ratio >= 0.7, (event, res.ratio)
+
+
+def test_the_crawls_speed_is_its_stride_over_its_cycle(robot):
+    """An independent figure: the template without a body shift moves the body ``stride``
+    per cycle by design, so the speed formula (sum of the groups' stance travel over
+    G - 1) must give it. (A shift also moves the stance feet, and turns them about O.)"""
+    for event in ("sprint", "rotation"):
+        gait = crawl_gait(robot, event, max_shift=0.0)
         ev = simulate(gait, robot)
         assert ev.valid, event
         assert ev.speed * ev.cycle_time == pytest.approx(gait.provenance["stride"], abs=1e-9)

@@ -25,7 +25,7 @@ def test_simulate_log_has_a_row_per_step_with_the_simulated_joints(tmp_path, rob
 
     gait = load_gait(GAITS / "sprint-dynamic.yaml", robot)
     log = tmp_path / "sim.rrd"
-    res = cli("simulate", "sprint", "--log", str(log))
+    res = cli("simulate", "sprint-dynamic", "--log", str(log))
     assert res.returncode == 0, res.stderr
     steps, grounded = [], []
     ev = simulate(gait, robot, on_step=lambda s: (steps.append((s.n, s.q.copy(), s.events)),

@@ -194,7 +194,8 @@ def test_ideal_servos_keep_simulated_time_and_answer_as_told(robot):
 # ------------------------------------------------------------------ parity
 
 
-@pytest.mark.parametrize("name", ["trot-sprint", "trot-rotation", "sprint", "rotation"])
+@pytest.mark.parametrize("name", ["trot-sprint", "trot-rotation", "sprint", "rotation",
+                                  "sprint-dynamic", "rotation-dynamic"])
 def test_parity_with_the_simulator_tick_for_tick(robot, name):
     """On ideal servos at the simulator's rate (1 / dt) the run's engine events are the
     simulator's, event for event and tick for tick, through the first cycle.
@@ -209,7 +210,7 @@ def test_parity_with_the_simulator_tick_for_tick(robot, name):
     "reference on target (exact) and feedback within reach_tol" in the runtime: with ideal
     feedback (equal up to the calibration's round trip, ~1e-16 rad) they agree.
     """
-    gait = load_gait(GAITS / f"{name}-dynamic.yaml", robot)
+    gait = load_gait(GAITS / f"{name}.yaml", robot)
     ev, steps, _ = sim_steps(gait, robot)
     sim = [(s.n, e.kind, e.leg, e.waypoint) for s in steps for e in s.events]
     rate = 1.0 / robot.dt

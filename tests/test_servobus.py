@@ -310,12 +310,13 @@ def test_gains_must_fit_every_family_and_overrides_narrow_one_family():
     # actuator.model is for servos.protocol's joints: refused when no joint speaks it
     data = mixed_data()
     data["servos"]["channels"]["can0"]["protocol"] = "cybergear"  # no joint speaks mit
-    data["actuator"] = {"model": "mit"}
+    base = {k: v for k, v in data["actuator"].items() if k not in ("model", "families")}
+    data["actuator"] = {**base, "model": "mit"}  # (a section holds its gains: edges)
     with pytest.raises(FileFormatError, match=r"actuator\.model: is for the joints of "
                        r"servos\.protocol 'mit', and no joint speaks it \(they speak "
                        r"cybergear\)"):
         robot_from_dict(data, MIXED_PATH)
-    data["actuator"] = {"families": {"cybergear": {"model": "robstride-02"}}}
+    data["actuator"] = {**base, "families": {"cybergear": {"model": "robstride-02"}}}
     assert robot_from_dict(data, MIXED_PATH).actuator.ranges_for("cybergear").velocity == (
         -44.0, 44.0)
 

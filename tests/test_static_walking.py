@@ -298,7 +298,7 @@ def test_a_bad_bound_is_one_line_from_the_cli(tmp_path):
 def test_physics_cli_prints_the_contact_fractions_and_the_verdict(capsys):
     from firmware_tools.cli import main
 
-    assert main(["physics", "sprint", "--cycles", "2", "--evaluator", "fast"]) == 1
+    assert main(["physics", "sprint-dynamic", "--cycles", "2", "--evaluator", "fast"]) == 1
     out = capsys.readouterr().out.splitlines()
     line = next(ln for ln in out if ln.startswith("static walking:"))
     assert "0 / 1 / 2 / 3 / 4 feet loaded" in line and "flight" in line

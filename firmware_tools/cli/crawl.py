@@ -14,13 +14,17 @@ from firmware_tools.cli.evaluate import evaluation_record, format_evaluation
 from firmware_tools.cli.trot import rounded
 from firmware_tools.io.outputs import check_outputs
 from firmware_tools.model.events import EVENT_NAMES
-from firmware_tools.model.templates import CRAWL_DEFAULTS, CRAWL_ORDERS
+from firmware_tools.model.templates import CRAWL_DEFAULTS
 
-_DEFAULT_ORDERS = "; ".join(f"{e}: {' '.join(o)}" for e, o in CRAWL_ORDERS.items())
+
+def _defaults(key: str, unit: str = "") -> str:
+    """The events' defaults of ``key``, for the help: ``sprint 0.0651, rotation 0.0794``."""
+    def show(v: object) -> str:
+        return " ".join(v) if isinstance(v, tuple) else f"{v:g}{unit}"
+    return ", ".join(f"{e} {show(d[key])}" for e, d in CRAWL_DEFAULTS.items())
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    d = CRAWL_DEFAULTS
     p = command_parser(sub, "crawl",
         description="Build a crawl (one leg in the air at a time, three feet down, the "
         "body shifted over the next support triangle before each swing) from foot paths "
@@ -31,25 +35,28 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     add_robot_option(p)
     p.add_argument("--stride", type=float, default=None,
                    help="the body's travel per cycle: m for a sprint, rad for a rotation "
-                   f"(the event's: sprint {d['stride']['sprint']}, rotation "
-                   f"{d['stride']['rotation']})")
-    p.add_argument("--reach", type=float, default=d["reach"],
-                   help=f"neutral foot distance from the hip in the leg frame, m ({d['reach']})")
-    p.add_argument("--height", type=float, default=d["height"],
-                   help=f"body height over the feet, m ({d['height']})")
-    p.add_argument("--lift", type=float, default=d["lift"],
-                   help=f"swing foot lift, m ({d['lift']})")
-    p.add_argument("--margin", type=float, default=d["margin"],
+                   f"({_defaults('stride')})")
+    p.add_argument("--reach", type=float, default=None,
+                   help=f"neutral foot distance from the hip in the leg frame, m "
+                   f"({_defaults('reach')})")
+    p.add_argument("--height", type=float, default=None,
+                   help=f"body height over the feet, m ({_defaults('height')})")
+    p.add_argument("--lift", type=float, default=None,
+                   help=f"swing foot lift, m ({_defaults('lift')})")
+    p.add_argument("--hover", type=float, default=None,
+                   help="the swing ends this high over its touch-down point and lands in the "
+                   f"next shift, m ({_defaults('hover')})")
+    p.add_argument("--margin", type=float, default=None,
                    help="how far inside the support triangle the body shift puts the CG, m "
-                   f"({d['margin']})")
-    p.add_argument("--max-shift", type=float, default=d["max_shift"],
-                   help=f"the largest body shift, m ({d['max_shift']})")
+                   f"({_defaults('margin')})")
+    p.add_argument("--max-shift", type=float, default=None,
+                   help=f"the largest body shift, m ({_defaults('max_shift')})")
     p.add_argument("--order", nargs=4, metavar="LEG", default=None,
-                   help=f"the legs' swing order (default {_DEFAULT_ORDERS})")
-    p.add_argument("--shift-beats", type=int, default=d["shift_beats"],
-                   help=f"beats of each body shift, four feet down ({d['shift_beats']})")
-    p.add_argument("--swing-beats", type=int, default=d["swing_beats"],
-                   help=f"beats of each swing ({d['swing_beats']}; at least 2)")
+                   help=f"the legs' swing order ({_defaults('order')})")
+    p.add_argument("--shift-beats", type=int, default=None,
+                   help=f"beats of each body shift, four feet down ({_defaults('shift_beats')})")
+    p.add_argument("--swing-beats", type=int, default=None,
+                   help=f"beats of each swing, at least 2 ({_defaults('swing_beats')})")
     p.add_argument("--name", help="gait name (default: the --out file's name)")
     return p
 
@@ -62,7 +69,12 @@ def run(args: argparse.Namespace) -> int:
     from firmware_tools.model.templates import CrawlShape, crawl_gait
     from firmware_tools.sim.reference import simulate
 
-    for name in ("reach", "height", "lift", "margin", "max_shift"):
+    d = CRAWL_DEFAULTS[args.event]
+    for name in ("reach", "height", "lift", "hover", "margin", "max_shift", "shift_beats",
+                 "swing_beats"):
+        if getattr(args, name) is None:
+            setattr(args, name, d[name])
+    for name in ("reach", "height", "lift", "hover", "margin", "max_shift"):
         value = getattr(args, name)
         if not 0 <= value <= 1:  # also refuses nan and inf
             raise UserError(f"--{name.replace('_', '-')} must be in [0, 1] m, got {value}")
@@ -82,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         gait = crawl_gait(robot, args.event, args.stride, args.reach, args.height, args.lift,
                           args.max_shift, args.margin, tuple(args.order) if args.order else
-                          None, shape, name)
+                          None, shape, name, args.hover)
     except IKError as exc:
         raise UserError(f"{exc}: the crawl's feet are out of this robot's reach; try a "
                         "smaller --stride, --max-shift or --reach") from None

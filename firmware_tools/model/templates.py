@@ -107,18 +107,21 @@ def trot_gait(
 
 
 # ------------------------------------------------------------------------------ crawl
-#: The crawl's default leg orders: the lateral sequence for a sprint; for a rotation an
-#: order whose half-turn partners (FL and RR, FR and RL) are half a cycle apart, so that a
-#: ``--symmetric`` rotation search (rear legs = front legs turned) keeps it.
-CRAWL_ORDERS = {"sprint": ("RL", "FL", "RR", "FR"), "rotation": ("FL", "RL", "RR", "FR")}
-#: The crawl template's defaults (``crawl_gait`` and ``firmware-tools crawl`` read them here):
-#: measured on the default robot's physics (docs/RESULTS.md, "The crawl template"): three
-#: shift beats and six swing beats keep the stance feet level within 0.5 mm.
-CRAWL_DEFAULTS: dict = {
-    "stride": {"sprint": 0.06, "rotation": 0.4},
-    "reach": 0.08, "height": 0.12, "lift": 0.015, "max_shift": 0.03, "margin": 0.025,
-    "shift_beats": 3, "swing_beats": 6, "hover": 0.003,
+#: The crawl template's defaults per event (``crawl_gait`` and ``firmware-tools crawl``
+#: read them here): the shipped crawls' template parameters (Makefile ``shipped-gaits``,
+#: found by ``benchmarks/crawl_template_search.py`` on the default robot's physics:
+#: docs/RESULTS.md, "Issue 24"). The sprint's order swings each leg before its diagonal
+#: partner; both orders keep the symmetric searches' partners half a cycle apart (a
+#: sprint's left and right legs, a rotation's half-turn pairs).
+CRAWL_DEFAULTS: dict[str, dict] = {
+    "sprint": {"stride": 0.0376, "reach": 0.0651, "height": 0.1104, "lift": 0.0183,
+               "margin": 0.0326, "max_shift": 0.0012, "hover": 0.0039, "shift_beats": 2,
+               "swing_beats": 3, "order": ("FL", "RR", "FR", "RL")},
+    "rotation": {"stride": 0.4153, "reach": 0.0794, "height": 0.1116, "lift": 0.0107,
+                 "margin": 0.0307, "max_shift": 0.0254, "hover": 0.0023, "shift_beats": 3,
+                 "swing_beats": 6, "order": ("RL", "FL", "FR", "RR")},
 }
+CRAWL_ORDERS = {event: d["order"] for event, d in CRAWL_DEFAULTS.items()}
 
 
 @dataclass(frozen=True)
@@ -324,27 +327,33 @@ def crawl_gait(
     robot: RobotDescription,
     event: str = "sprint",
     stride: float | None = None,
-    reach: float = CRAWL_DEFAULTS["reach"],
-    height: float = CRAWL_DEFAULTS["height"],
-    lift: float = CRAWL_DEFAULTS["lift"],
-    max_shift: float = CRAWL_DEFAULTS["max_shift"],
-    margin: float = CRAWL_DEFAULTS["margin"],
+    reach: float | None = None,
+    height: float | None = None,
+    lift: float | None = None,
+    max_shift: float | None = None,
+    margin: float | None = None,
     order: tuple[str, ...] | None = None,
-    shape: CrawlShape = CrawlShape(),
+    shape: CrawlShape | None = None,
     name: str | None = None,
     hover: float | None = None,
 ) -> GaitTable:
     """The hand-made crawl for ``event`` (a statically stable walk: one leg in the air at a
     time), as a validated gait table for ``robot`` under the ``sequence`` rule, its
     waypoints :func:`canonical`. ``stride``: the body's travel per cycle (m, or rad for a
-    rotation; default ``CRAWL_DEFAULTS``); the body's shift before each swing
-    is the least that puts the CG (SPEC §3, at the swing's beats) ``margin`` inside the
-    support triangle, within ``max_shift``; the smallest margin it got is in the
-    provenance."""
-    if stride is None:
-        stride = CRAWL_DEFAULTS["stride"][event]
-    order = tuple(order or CRAWL_ORDERS[event])
-    hover = CRAWL_DEFAULTS["hover"] if hover is None else hover
+    rotation); the body's shift before each swing is the least that puts the CG (SPEC §3,
+    at the swing's beats) ``margin`` inside the support triangle, within ``max_shift``;
+    the smallest margin it got is in the provenance. What is not given is the event's
+    ``CRAWL_DEFAULTS``."""
+    d = CRAWL_DEFAULTS[event]
+    stride = d["stride"] if stride is None else stride
+    reach = d["reach"] if reach is None else reach
+    height = d["height"] if height is None else height
+    lift = d["lift"] if lift is None else lift
+    max_shift = d["max_shift"] if max_shift is None else max_shift
+    margin = d["margin"] if margin is None else margin
+    hover = d["hover"] if hover is None else hover
+    shape = shape or CrawlShape(d["shift_beats"], d["swing_beats"])
+    order = tuple(order or d["order"])
     if sorted(order) != sorted(LEGS):
         raise ValueError(f"the crawl's order must name each of {', '.join(LEGS)} once, got "
                          f"{', '.join(order)}")
