@@ -1,5 +1,6 @@
 """``firmware-tools servos``: ask every servo where it is (torque off) and show the bus load;
-``--watch`` refreshes it, ``servos jog`` moves one joint, ``servos zero`` sets one zero."""
+``--watch`` refreshes it, ``servos jog`` moves one joint, ``servos zero`` sets one zero,
+``servos set-id`` gives one servo a new CAN id (CyberGear / RobStride)."""
 
 from __future__ import annotations
 
@@ -38,9 +39,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "(exit 0; torque off throughout). `servos jog JOINT --by RAD` (or --to RAD) moves one "
         "joint within its limits at a safe speed and gain, checks that it arrived, then "
         "--hold keeps it or it is released (damping, then motor mode off); `servos zero "
-        "JOINT|ID` makes a servo's present position its zero, after a typed `yes` or --yes. "
-        "A fault, missed replies or Ctrl-C during a move end in the runtime's safe stop. "
-        "`servos jog --help` and `servos zero --help` list their own options.")
+        "JOINT|ID` makes a servo's present position its zero, after a typed `yes` or --yes; "
+        "`servos set-id JOINT|ID --new-id N` gives a CyberGear / RobStride servo a new CAN "
+        "id (likewise confirmed). A fault, missed replies or Ctrl-C during a move end in "
+        "the runtime's safe stop. "
+        "`servos jog --help`, `servos zero --help` and `servos set-id --help` list their own "
+        "options.")
     _shared_options(p)
     w = p.add_argument_group("watch")
     w.add_argument("--watch", action="store_true",
@@ -49,11 +53,13 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     w.add_argument("--interval", type=float, default=0.5, metavar="S",
                    help="seconds between refreshes (0.5; 0.05-60)")
     w.add_argument("--count", type=int, metavar="N", help="stop after N refreshes")
-    actions = p.add_subparsers(dest="action", metavar="{jog,zero}",
-                               help="jog one joint, or zero one servo (default: read them all)")
+    actions = p.add_subparsers(dest="action", metavar="{jog,zero,set-id}",
+                               help="jog one joint, zero one servo, or set one servo's CAN id "
+                               "(default: read them all)")
     p.set_defaults(action=None, joint=None, by=None, to=None, speed=None, kp=None, kd=None,
-                   tol=None, hold=0.0, yes=False)
-    for name, action in (*((o, "jog") for o in _JOG_ONLY), ("--yes", "zero")):
+                   tol=None, hold=0.0, yes=False, new_id=None)
+    for name, action in (*((o, "jog") for o in _JOG_ONLY), ("--yes", "zero"),
+                         ("--new-id", "set-id")):
         p.add_argument(name, nargs="?", action=_OnlyFor, help=argparse.SUPPRESS,
                        default=argparse.SUPPRESS, const=action)
     jog = actions.add_parser(
@@ -98,6 +104,24 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     zero.add_argument("--yes", action="store_true",
                       help="zero without asking (needed when there is no terminal)")
     _shared_options(zero, under_action="zero")
+    set_id = actions.add_parser(
+        "set-id", help="give one CyberGear / RobStride servo a new CAN id",
+        description="Give one servo a new CAN id with its protocol's set-id frame (CyberGear "
+        "/ RobStride communication type 7), after a typed `yes` (or --yes), then read it "
+        "back at the new id. The robot description is not changed: the command prints the "
+        "servos.joints line to change in robot.yaml. Refused (nothing sent) for an id out of "
+        "the protocol's range, one another joint of the robot description or another servo "
+        "on the channel already has, and for the MIT protocol (its ids are set with the "
+        "vendor's tool).",
+        epilog="exit codes: 0 set and read back, 1 not confirmed or no reply (before "
+        "sending), 2 refused (one line, nothing sent), 3 sent but not read back at the new id.")
+    set_id.add_argument("joint", metavar="JOINT|ID",
+                        help="the joint, as LEG.JOINT (FL.q2), or its CAN id (5, or can0:5)")
+    set_id.add_argument("--new-id", type=int, required=True, metavar="N",
+                        help="the servo's new CAN id (CyberGear / RobStride: 1-127)")
+    set_id.add_argument("--yes", action="store_true",
+                        help="set it without asking (needed when there is no terminal)")
+    _shared_options(set_id, under_action="set-id")
     return p
 
 
@@ -139,6 +163,7 @@ class _OnlyFor(argparse.Action):
                      f"{'JOINT' if self.const == 'jog' else 'JOINT|ID'} {option_string} ...`")
 
 
+
 def _calibration(args: argparse.Namespace, robot: RobotDescription):  # noqa: ANN202
     from firmware_tools.calibration.file import default_calibration_path, load_calibration
 
@@ -171,6 +196,8 @@ def run(args: argparse.Namespace) -> int:
         return _jog(args, robot, cal)
     if args.action == "zero":
         return _zero(args, robot, cal)
+    if args.action == "set-id":
+        return _set_id(args, robot)
     if args.watch or args.count is not None:
         return _watch(args, robot, cal)
     with open_bus(args, robot) as s:
@@ -363,6 +390,91 @@ def _zero(args: argparse.Namespace, robot: RobotDescription, cal: Calibration | 
           "offset was measured from the old zero): recalibrate (`firmware-tools calibrate`) "
           "before `upload` or `run`", file=sys.stderr)
     return 0
+
+
+def _set_id_refusal(robot: RobotDescription, joint: int, new_id: int) -> str | None:
+    """Why ``servos set-id`` must not give ``joint``'s servo ``new_id`` (from the robot
+    description alone), or None."""
+    from firmware_tools.servos.factory import build_protocols
+
+    m = robot.servo_map
+    name = m.describe(joint)
+    ch, old = m.joints[joint]
+    proto = build_protocols(m, robot.actuator, robot)[m.protocol_of(joint)]
+    if (why := proto.set_id_refusal()) is not None:
+        return f"{name}: {why}"
+    ids = proto.settable_ids
+    if new_id not in ids:
+        family = {"cybergear": "CyberGear / RobStride"}.get(proto.name, proto.name)
+        return (f"--new-id {new_id}: a {family} servo's CAN id is {ids.start}-"
+                f"{ids.stop - 1}; pick a free one in that range")
+    if new_id == old:
+        return f"{name} already has id {new_id}: nothing to do"
+    if new_id == m.master_id:
+        return (f"--new-id {new_id} is the host's id (servos.master_id) on {ch}; pick another")
+    for k, (c, sid) in enumerate(m.joints):
+        if c == ch and sid == new_id:
+            return (f"--new-id {new_id} is already {m.joint_name(k)}'s id on {ch} in the "
+                    f"robot description: pick a free id (or move that one first)")
+    return None
+
+
+def _set_id(args: argparse.Namespace, robot: RobotDescription) -> int:
+    """Give one servo a new CAN id (its protocol's set-id frame), after a confirmation, and
+    read it back there; print the robot.yaml line to change."""
+    from firmware_tools.cli._servotools import exit_all, parse_joint, read_all
+
+    joint = parse_joint(args.joint, robot, ids=True)
+    new = args.new_id
+    if (why := _set_id_refusal(robot, joint, new)) is not None:
+        raise UserError(f"set-id: {why}")
+    m = robot.servo_map
+    name = m.describe(joint)
+    ch, old = m.joints[joint]
+    lines = [f"This gives {name} the CAN id {new} (it takes it at once). The robot "
+             f"description ({robot.source}) must then say {new} for "
+             f"{m.joint_name(joint)}: the line to change is printed after."]
+    if not confirm(f"servos set-id {args.joint}", lines, args.yes,
+                   prompt="Type yes to set it: ", nothing="nothing sent"):
+        print("id not set: nothing sent", file=sys.stderr)
+        return 1
+    with open_bus(args, robot) as s:
+        try:
+            before = read_all(s.bus)
+            if joint in before.missing:
+                print(f"no reply from {name}: id not set; check its power, wiring and id",
+                      file=sys.stderr)
+                return 1
+            if s.bus.probe(joint, new) is not None:
+                raise UserError(f"set-id: a servo already answers at id {new} on {ch}: id "
+                                "not set (nothing sent to it); pick a free id")
+            announced, reply = s.bus.set_servo_id(joint, new)
+        finally:
+            exit_all(s.bus)
+    if reply is None:
+        said = "announced it but " if announced else ""
+        print(f"{name}: sent the set-id frame ({old} -> {new}); the servo {said}did not answer "
+              f"at id {new}: read the channel (`firmware-tools servos`) at both ids to see "
+              "which it has", file=sys.stderr)
+        return 3
+    print(f"{name}: CAN id {old} -> {new}; it answers at id {new} (servo angle "
+          f"{reply.position:+.4f} rad)")
+    print(_robot_yaml_line(robot, joint, new))
+    return 0
+
+
+def _robot_yaml_line(robot: RobotDescription, joint: int, new_id: int) -> str:
+    """The servos.joints line of robot.yaml with ``joint``'s id changed, as the shipped
+    files write it (``FL: [[can0, 1], [can0, 2], [can0, 3]]``)."""
+    m = robot.servo_map
+    leg = joint // 3
+    cells = []
+    for k in range(leg * 3, leg * 3 + 3):
+        ch, sid = m.joints[k]
+        cells.append(f"[{ch}, {new_id if k == joint else sid}]")
+    leg_name = m.joint_name(joint).split()[0]
+    return (f"now change servos.joints in {robot.source}: {leg_name}: [{', '.join(cells)}] "
+            f"(the {m.joint_name(joint)} entry: id {m.joints[joint][1]} -> {new_id})")
 
 
 def _cell(v: float | None, fmt: str) -> str:

@@ -39,7 +39,7 @@ from firmware_tools.servos.errors import (
     no_reply_checklist,
 )
 from firmware_tools.servos.load import ChannelLoad, bus_load, rate_problem
-from firmware_tools.servos.protocol import REPLY, UNKNOWN, Frame, ServoProtocol
+from firmware_tools.servos.protocol import REPLY, UNKNOWN, Frame, ServoProtocol, ServoReply
 
 
 class CanTrace:
@@ -375,6 +375,71 @@ class ServoBus(Servos):
 
     def set_zero(self, joints: Iterable[int] = range(12)) -> CycleResult:
         return self._special("zero", joints)
+
+    def _await(self, ch: str, match: Callable[[can.Message], object | None],
+               timeout: float) -> object | None:
+        """The first non-None ``match(frame)`` of a frame received on ``ch`` within
+        ``timeout`` seconds, or None; every frame is counted and traced."""
+        bus = self.buses[ch]
+        end = self.clock() + timeout
+        while (left := end - self.clock()) > 0:
+            msg = self._recv(ch, bus, left)
+            if msg is None:
+                break
+            self.counters.received += 1
+            if self.trace is not None:
+                msg.channel = ch
+                self.trace.record(msg)
+            got = match(msg)
+            if got is not None:
+                return got
+            self.counters.unknown += 1
+        return None
+
+    def probe(self, joint: int, servo_id: int, tries: int = 3) -> ServoReply | None:
+        """Whether a servo answers at ``servo_id`` on ``joint``'s channel in ``joint``'s
+        protocol: its reply to a torque-off (exit) frame sent there, or None."""
+        ch = self.map.joints[joint][0]
+        proto = self.joint_protocol[joint]
+
+        def at(msg: can.Message) -> ServoReply | None:
+            kind, rep = proto.parse(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+            return rep if kind == REPLY and rep is not None and rep.servo_id == servo_id else None
+
+        for _ in range(tries):
+            self._send(ch, proto.exit(servo_id))
+            reply = self._await(ch, at, self.timeout)
+            if reply is not None:
+                return reply  # type: ignore[return-value]
+        return None
+
+    def set_servo_id(self, joint: int, new_id: int, tries: int = 3
+                     ) -> tuple[bool, ServoReply | None]:
+        """Give the servo of ``joint`` the CAN id ``new_id`` with its protocol's set-id frame
+        and read it back there (its torque-off frame to ``new_id``): (whether it announced
+        the new id, its reply at the new id or None); replies from ``new_id`` are then read
+        as the joint's (the frames it sends still go to the map's id). Raises
+        :class:`ValueError` for a protocol with no such frame or an id it cannot give."""
+        ch, sid = self.map.joints[joint]
+        proto = self.joint_protocol[joint]
+        frame = proto.set_id(sid, new_id)  # raises first: nothing sent
+
+        def announced(msg: can.Message) -> bool | None:
+            got = proto.id_answer(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+            return True if got == new_id else None
+
+        self._drain()
+        ok, reply = False, None
+        for _ in range(tries):
+            self._send(ch, frame)
+            ok = ok or self._await(ch, announced, self.timeout) is not None
+            reply = self.probe(joint, new_id, tries)
+            if reply is not None:
+                break
+        if ok or reply is not None:
+            self._index.pop((ch, sid), None)
+            self._index[(ch, new_id)] = joint
+        return ok, reply
 
     def describe_faults(self, faults: int, joint: int | None = None) -> list[str]:
         """Names of the fault bits ``faults``: in ``joint``'s protocol; without a joint, in

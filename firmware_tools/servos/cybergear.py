@@ -71,6 +71,9 @@ SET_ZERO, SET_CAN_ID, PARAM_READ, PARAM_WRITE, FAULT_REPORT = 6, 7, 17, 18, 21
 FRAME_LENGTH = 8
 DEVICE_ID_TARGET = 0xFE  # the target byte of a type 0 answer
 MAX_ID = 0xFF  # motor and host ids are one byte
+#: The motor ids type 7 gives: the CAN_ID parameter (0x200A) is a uint8 of 0-127 (manual
+#: §3.3.3); 0 is left to the host (servos.master_id is 0 by default).
+SETTABLE_IDS = range(1, 128)
 
 # feedback frame (type 2): mode in identifier bits 23-22, fault bits in 21-16
 MODES = {0: "reset", 1: "calibration", 2: "run"}
@@ -267,9 +270,14 @@ def set_zero(servo_id: int, host_id: int) -> Frame:
 
 
 def set_can_id(servo_id: int, host_id: int, new_id: int) -> Frame:
-    """Type 7: the motor takes ``new_id`` at once; it answers with a type 0 frame."""
+    """Type 7: the motor takes ``new_id`` at once; it answers with a type 0 frame (from its
+    new id). Data area 2 is ``new_id << 8 | host_id`` (identifier bits 23-16: the new id,
+    15-8: the host id), ``data[0] = 1`` (manual §4.1.7)."""
+    _check_id(servo_id, "motor id")
     _check_id(host_id, "host id")
-    _check_id(new_id, "new motor id")
+    if new_id not in SETTABLE_IDS:
+        raise ValueError(f"new motor id {new_id} is outside the motor's CAN_ID range "
+                         f"({SETTABLE_IDS.start}-{SETTABLE_IDS.stop - 1})")
     return _frame(SET_CAN_ID, new_id << 8 | host_id, servo_id, bytes([1]) + bytes(7))
 
 
@@ -422,19 +430,38 @@ class CyberGearProtocol(ServoProtocol):
     def describe_faults(self, faults: int) -> list[str]:
         return describe_feedback_faults(faults)
 
+    settable_ids = SETTABLE_IDS
+
+    def set_id_refusal(self) -> None:
+        return None
+
+    def set_id(self, servo_id: int, new_id: int) -> Frame:
+        return set_can_id(servo_id, self.master_id, new_id)
+
+    def id_answer(self, arbitration_id: int, data: bytes, extended: bool) -> int | None:
+        if not extended or len(data) != FRAME_LENGTH:
+            return None
+        kind, data2, target = split_id(arbitration_id)
+        if kind != DEVICE_ID or target != DEVICE_ID_TARGET:
+            return None
+        return data2 & 0xFF
+
 
 # --------------------------------------------------------------- DBC
 
 
 def dbc_key(arbitration_id: int) -> int:
     """The identifier under which the DBC describes a frame: the identifier with the values
-    it carries cleared (torque of type 1; mode and fault bits of type 2), since a DBC
+    it carries cleared (torque of type 1; mode and fault bits of type 2; the new id of
+    type 7), since a DBC
     matches identifiers exactly and describes signals of the data bytes only."""
     kind, data2, target = split_id(arbitration_id)
     if kind == CONTROL:
         data2 = 0
     elif kind == FEEDBACK:
         data2 &= 0xFF
+    elif kind == SET_CAN_ID:
+        data2 &= 0xFF  # the new id (bits 23-16) is a value
     return kind << 24 | data2 << 8 | target
 
 
@@ -482,6 +509,13 @@ def dbc_text(servo_ids: list[int], host_id: int, r: ActuatorRanges) -> str:
                 lines.append(' SG_ Value : 32|32@1- (1,0) [0|0] "" Vector__XXX')
                 floats.append(make_id(kind, data2, target))
             lines.append("")
+        lines.append(msg(make_id(SET_CAN_ID, host_id, sid), f"SetCanId_{sid}", "Host"))
+        lines.append(' SG_ Set : 0|8@1+ (1,0) [0|1] "" Vector__XXX')
+        lines.append("")
+        lines.append(msg(make_id(DEVICE_ID, sid, DEVICE_ID_TARGET), f"DeviceId_{sid}",
+                         "Motor"))
+        lines.append(' SG_ McuId : 0|64@1+ (1,0) [0|18446744073709551615] "" Vector__XXX')
+        lines.append("")
         lines.append(msg(make_id(FAULT_REPORT, sid, host_id), f"FaultReport_{sid}",
                          "Motor"))
         lines.append(' SG_ Faults : 0|32@1+ (1,0) [0|4294967295] "" Vector__XXX')
@@ -489,7 +523,8 @@ def dbc_text(servo_ids: list[int], host_id: int, r: ActuatorRanges) -> str:
         lines.append("")
     lines.append('CM_ "CyberGear / RobStride private protocol (29-bit identifiers), generated '
                  'by firmware-tools; look frames up by firmware_tools.servos.cybergear.dbc_key'
-                 '(identifier). ParamWrite / ParamReply Value is the float32 form (uint8 and '
+                 '(identifier); SetCanId: the new id is identifier bits 23-16. ParamWrite / '
+                 'ParamReply Value is the float32 form (uint8 and '
                  'int16 parameters sit in its low bytes).";')
     for fid in floats:
         lines.append(f"SIG_VALTYPE_ {fid | 0x80000000} Value : 1;")

@@ -179,6 +179,11 @@ class MitProtocol(ServoProtocol):
     def bits_per_servo(self) -> int:
         return frame_bits(COMMAND_LENGTH) + frame_bits(REPLY_LENGTH)
 
+    def set_id_refusal(self) -> str:
+        return ("the MIT mini-cheetah protocol has no frame that sets a servo's CAN id: set "
+                "it with the vendor's tool (the driver's serial setup menu, or e.g. CubeMars' "
+                "R-Link configuration software), then change servos.joints in robot.yaml")
+
 
 # --------------------------------------------------------------------- DBC
 

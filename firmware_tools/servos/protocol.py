@@ -96,3 +96,21 @@ class ServoProtocol(ABC):
     def describe_faults(self, faults: int) -> list[str]:
         """Names of the fault bits set in ``faults`` (none by default)."""
         return []
+
+    #: The servo ids :meth:`set_id` can give (inclusive); empty when it cannot.
+    settable_ids: ClassVar[range] = range(0)
+
+    def set_id_refusal(self) -> str | None:
+        """Why this protocol cannot set a servo's CAN id over the bus (what to do instead),
+        or None when :meth:`set_id` can."""
+        return f"the {self.name} protocol has no frame that sets a servo's CAN id"
+
+    def set_id(self, servo_id: int, new_id: int) -> Frame:
+        """The frame that gives servo ``servo_id`` the CAN id ``new_id``; raises
+        :class:`ValueError` (with :meth:`set_id_refusal`'s words) when the protocol has none."""
+        raise ValueError(self.set_id_refusal())
+
+    def id_answer(self, arbitration_id: int, data: bytes, extended: bool) -> int | None:
+        """The id a servo announces in its answer to :meth:`set_id`, or None for any other
+        frame."""
+        return None
