@@ -14,6 +14,7 @@ from firmware_tools.calibration.file import default_calibration_path, load_calib
 from firmware_tools.calibration.jig import load_jig
 from firmware_tools.calibration.procedure import (
     CalibrationSettings,
+    Operator,
     ResidualTooLarge,
     calibrate,
     calibration_verdict,
@@ -53,6 +54,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="CAL.yaml",
                    help="where to write (default: <robot folder>/calibration/<robot>.yaml)")
     p.add_argument("--verify", metavar="CAL.yaml", help="check an existing calibration only")
+    p.add_argument("--operator", choices=OPERATORS, metavar="{prompt,emulated}",
+                   help="who places the legs: `prompt`, a person answering the prompts on "
+                   "stdin (default on a real bus), or `emulated`, the emulated operator "
+                   "(default on --bus virtual; only there). `--bus virtual --operator prompt` "
+                   "rehearses the real prompts: each answer (Enter) then has the emulated "
+                   "legs placed as asked")
     p.add_argument("--placement-noise", type=float, default=0.5, metavar="MM",
                    help="virtual bus: the emulated operator's foot placement noise, mm (0.5)")
     p.add_argument("--samples", type=int, default=10, help="readings per pose (10)")
@@ -71,6 +78,21 @@ def parse_legs(text: str) -> list[int]:
         if LEGS.index(name) not in out:
             out.append(LEGS.index(name))
     return sorted(out)
+
+
+#: ``--operator``: who places the legs.
+OPERATORS = ("prompt", "emulated")
+
+
+def operator_kind(args: argparse.Namespace) -> str:
+    """``--operator``, or its default: emulated on ``--bus virtual``, prompt on a real bus;
+    the emulated operator on a real bus is refused in one line."""
+    kind = args.operator or ("prompt" if real_bus(args) else "emulated")
+    if kind == "emulated" and real_bus(args):
+        raise UserError("--operator emulated needs --bus virtual (it places the emulated "
+                        "robot's legs); on a real bus a person answers the prompts: "
+                        "--operator prompt (the default)")
+    return kind
 
 
 NO_TERMINAL = ("calibration needs an operator at a terminal to place the legs and press "
@@ -129,6 +151,27 @@ class TerminalOperator:
         pass
 
 
+class RehearsalOperator:
+    """``--bus virtual --operator prompt``: the real prompts, answered on stdin, and after
+    each answer the emulated hands place the emulated legs as the prompt asked (so that the
+    rehearsal ends in a real verdict)."""
+
+    def __init__(self, person: TerminalOperator, hands: Operator) -> None:
+        self.person = person
+        self.hands = hands
+
+    def zero_pose(self, legs: list[int]) -> None:
+        self.person.zero_pose(legs)
+        self.hands.zero_pose(legs)
+
+    def mark(self, leg: int, index: int, q: np.ndarray, foot: np.ndarray) -> None:
+        self.person.mark(leg, index, q, foot)
+        self.hands.mark(leg, index, q, foot)
+
+    def between_samples(self) -> None:
+        self.hands.between_samples()
+
+
 def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     jig = load_jig(args.jig, robot)
@@ -146,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
                    "--can-log": args.can_log},
                   {"--verify": args.verify, "--emulator-truth": args.emulator_truth,
                    "--jig": jig.source, "--robot": robot.source})
+    kind = operator_kind(args)
     if real_bus(args):
         require_terminal()  # before the bus opens: nothing moves, nothing is written
     previous = None
@@ -171,14 +215,20 @@ def run(args: argparse.Namespace) -> int:
             s.bus.exit_motor_mode()
             print(f"no reply from: {s.bus.describe_missing(ping.missing)}")
             return 1
+        operator: Operator = TerminalOperator(robot, on_abort=s.bus.exit_motor_mode)
         if s.emulator is not None:
             from hil.operator import EmulatedOperator
 
             rng = np.random.default_rng(args.emulator_seed)
-            operator = EmulatedOperator(s.emulator, robot, rng, args.placement_noise / 1000,
-                                        jig.zero_pose_tolerance)
-        else:
-            operator = TerminalOperator(robot, on_abort=s.bus.exit_motor_mode)
+            hands = EmulatedOperator(s.emulator, robot, rng, args.placement_noise / 1000,
+                                     jig.zero_pose_tolerance)
+            operator = (hands if kind == "emulated" else
+                        RehearsalOperator(TerminalOperator(robot,
+                                                           on_abort=s.bus.exit_motor_mode),
+                                          hands))
+            if kind == "prompt":
+                print("rehearsal on the virtual bus: answer the prompts as on the robot "
+                      "(Enter); the emulated legs are placed after each answer", flush=True)
         if checked is not None:
             results = verify(s.bus, robot, jig, operator, legs, checked, settings)
             print(f"verify {args.verify} with jig {jig.name!r}:")
