@@ -221,8 +221,8 @@ class CyberGearFamily(ServoFamily):
                 return Request(what, clear=data[0] == 1)
             if what == "zero" and data[0] != 1:
                 return Request("bad")
-            if what == "set_id":
-                return Request(what, value=data2 >> 8)
+            if what == "set_id":  # manual §4.1.7: new id in bits 23-16, data[0] = 1
+                return Request(what, value=data2 >> 8) if data[0] == 1 else Request("bad")
             if what in ("param_read", "param_write"):
                 p, value = cg.decode_param(data)
                 return Request(what, param=p.name, value=value)

@@ -215,3 +215,46 @@ def test_set_id_refused_when_another_servo_answers_at_the_new_id(cg_robot, monke
     assert code == 2 and not sent
     assert err == ["firmware-tools servos: error: set-id: a servo already answers at id 42 "
                    "on can0: id not set (nothing sent to it); pick a free id"]
+
+
+def test_emulated_servo_ignores_a_type_7_frame_without_its_flag(cg_robot):
+    """data[0] = 1 is part of the frame (manual §4.1.7): without it the id stays."""
+    emu = EmulatedRobot(cg_robot.servo_map, cg_robot.actuator,
+                        random_mounting(np.random.default_rng(2), cg_robot))
+    f = cg.set_can_id(3, 0, 42)
+    bad = can.Message(arbitration_id=f.arbitration_id, data=bytes(8), is_extended_id=True)
+    (rep,) = emu._handle("can0", 2, bad, 0.0)
+    assert cg.split_id(rep.arbitration_id)[0] == cg.FEEDBACK and emu.servos[2].servo_id == 3
+    good = can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=True)
+    (rep,) = emu._handle("can0", 2, good, 0.001)
+    assert cg.split_id(rep.arbitration_id) == (cg.DEVICE_ID, 42, cg.DEVICE_ID_TARGET)
+    assert emu.servos[2].servo_id == 42
+
+
+def test_set_id_on_a_mixed_robot_per_joint_protocol(tmp_path):
+    """robot-mixed.yaml: the rear legs are CyberGear servos on can1 (set-id works there),
+    the front legs MIT servos on can0 (refused, saying how)."""
+    mixed = str(packaged("robot-mixed.yaml"))
+    res = _cli("servos", "set-id", "RL.q2", "--new-id", "30", "--yes", "--robot", mixed,
+               "--bus", "virtual", cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "it answers at id 30" in res.stdout and "RL: [[can1, " in res.stdout
+    res = _cli("servos", "set-id", "FL.q2", "--new-id", "30", "--yes", "--robot", mixed,
+               "--bus", "virtual", cwd=tmp_path)
+    assert res.returncode == 2 and "MIT mini-cheetah protocol has no frame" in res.stderr
+
+
+def test_set_id_keeps_a_joints_own_protocol_in_the_printed_line(tmp_path):
+    """A CyberGear joint on the MIT channel ({channel, id, protocol}): set there, and the
+    line to change keeps its protocol."""
+    import yaml
+
+    d = yaml.safe_load(packaged("robot-mixed.yaml").read_text())
+    d["servos"]["joints"]["RL"] = [["can1", 7], {"channel": "can0", "id": 20,
+                                                 "protocol": "cybergear"}, ["can1", 9]]
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(d))
+    res = _cli("servos", "set-id", "can0:20", "--new-id", "21", "--yes", "--robot", str(path),
+               "--bus", "virtual", cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "RL: [[can1, 7], [can0, 21, cybergear], [can1, 9]]" in res.stdout

@@ -465,13 +465,16 @@ def _set_id(args: argparse.Namespace, robot: RobotDescription) -> int:
 
 def _robot_yaml_line(robot: RobotDescription, joint: int, new_id: int) -> str:
     """The servos.joints line of robot.yaml with ``joint``'s id changed, as the shipped
-    files write it (``FL: [[can0, 1], [can0, 2], [can0, 3]]``)."""
+    files write it (``FL: [[can0, 1], [can0, 2], [can0, 3]]``; ``[can1, 9, cybergear]``
+    for a joint that names its own protocol)."""
     m = robot.servo_map
     leg = joint // 3
     cells = []
     for k in range(leg * 3, leg * 3 + 3):
         ch, sid = m.joints[k]
-        cells.append(f"[{ch}, {new_id if k == joint else sid}]")
+        own = (f", {m.protocol_of(k)}" if m.protocol_field(k).startswith("servos.joints")
+               else "")  # a joint that names its own protocol keeps it
+        cells.append(f"[{ch}, {new_id if k == joint else sid}{own}]")
     leg_name = m.joint_name(joint).split()[0]
     return (f"now change servos.joints in {robot.source}: {leg_name}: [{', '.join(cells)}] "
             f"(the {m.joint_name(joint)} entry: id {m.joints[joint][1]} -> {new_id})")
