@@ -97,7 +97,7 @@ class ServoProtocol(ABC):
         """Names of the fault bits set in ``faults`` (none by default)."""
         return []
 
-    #: The servo ids :meth:`set_id` can give (inclusive); empty when it cannot.
+    #: The servo ids :meth:`set_id` can give; empty when it cannot.
     settable_ids: ClassVar[range] = range(0)
 
     def set_id_refusal(self) -> str | None:
