@@ -32,6 +32,7 @@ from firmware_tools.model.phases import (
 from firmware_tools.model.templates import CrawlShape, crawl_gait
 from firmware_tools.sim.batch import evaluate_population
 from firmware_tools.sim.reference import simulate
+from tests.conftest import GAITS as GAITS_DIR
 
 OLD_GROUP = (0, 1, 1, 0)  # the report's diagonal groups, as robot.GROUP held them
 
@@ -311,3 +312,18 @@ def test_the_crawl_command_writes_a_gait_for_any_robot(tmp_path, capsys):
     assert "--swing-beats at least 2" in capsys.readouterr().err
     assert main(["crawl", "--out", str(tmp_path / "x.yaml"), "--stride", "0.5"]) == 2
     assert "out of this robot's reach" in capsys.readouterr().err
+
+
+def test_a_robustness_report_is_of_one_motion_and_one_phase_structure(robot, crawls):
+    """upload's gate refuses a report made for other waypoints (its motion hash): the same
+    waypoints under another motion or phase structure play otherwise, so hash otherwise;
+    a two-group gait keeps the hash its stored reports carry."""
+    from firmware_tools.runtime.store import motion_sha256
+
+    gait = crawls["sprint"]
+    joints = gait.with_waypoints(gait.waypoints, motion="joints")
+    other = gait.with_waypoints(gait.waypoints, phases=crawl_phases(
+        gait.rp, ("RL", "FL", "RR", "FR"), 1))
+    assert len({motion_sha256(gait), motion_sha256(joints), motion_sha256(other)}) == 3
+    shipped = load_gait(GAITS_DIR / "sprint-dynamic.yaml", robot)
+    assert motion_sha256(shipped) == shipped.evaluation["robustness"]["motion_sha256"]

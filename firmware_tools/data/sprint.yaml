@@ -208,7 +208,7 @@ evaluation:
   robustness:
     cycles: 20
     seed: 1000003
-    motion_sha256: 60bfeed07fd052300e0a9d3fc8c09b7e6f29d1db16905ef7be926c0bfad40653
+    motion_sha256: 873044580fba5813f4fb34915292a288d71db7feb34ced73f1dea7d0a26cbf93
     reach_tol: 0.05
     robot:
       name: default

@@ -114,8 +114,8 @@ def check_gait_for_upload(gait: GaitTable, robot: RobotDescription,
 
 
 def motion_sha256(gait: GaitTable) -> str:
-    """A hash of what the physics plays (rp, the lift-off rule, the phase structure, the
-    waypoints' float64 bits): stored with a report so that ``upload`` can tell a report
+    """A hash of what the physics plays (rp, the lift-off rule, the phase structure and the
+    motion, the waypoints' float64 bits): stored with a report so that ``upload`` can tell a report
     made for other waypoints.
     YAML writes floats by ``repr``, which reads back bit for bit, so a saved gait keeps it."""
     h = hashlib.sha256()
@@ -123,6 +123,8 @@ def motion_sha256(gait: GaitTable) -> str:
     h.update(gait.sync.encode())
     if not gait.phases_are_default:  # two-group gaits keep the hash their reports store
         h.update(repr(gait.phases.to_dict()).encode())
+    if not gait.format_one:  # the motion too (format 2): a report is of one motion
+        h.update(f"motion {gait.motion}".encode())
     h.update(np.ascontiguousarray(gait.waypoints, dtype="<f8").tobytes())
     return h.hexdigest()
 

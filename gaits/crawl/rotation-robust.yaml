@@ -288,7 +288,7 @@ evaluation:
   robustness:
     cycles: 20
     seed: 1000003
-    motion_sha256: 53ac46867044bd768b3c3acd4c22c0fdfd5aad1a637133535fc38945e46bef26
+    motion_sha256: 903068d23d7db18a3b07393029de73b2385ef2ec3e289a62a169a601070382b8
     reach_tol: 0.05
     robot:
       name: default

@@ -208,7 +208,7 @@ evaluation:
   robustness:
     cycles: 20
     seed: 1000004
-    motion_sha256: 1ad462670d2887ab01780a01cb3c9da831926eb4b25a67881e43bb5fed620f4d
+    motion_sha256: 8ff335bf6de22e0eaf0b6034788aff1b0fc82beb922712c5a42e8a9f523ec8e6
     reach_tol: 0.05
     robot:
       name: default
