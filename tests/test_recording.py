@@ -414,7 +414,7 @@ def test_physics_log_of_a_crawl_shows_the_group_in_the_air_and_the_support(tmp_p
     the engine's events say, and the loaded feet's outline and the CG on the floor as the
     support sampler measured them, coloured by its distance."""
     from firmware_tools import LEGS
-    from firmware_tools.model.templates import crawl_gait
+    from firmware_tools.model.templates import CrawlShape, crawl_gait
     from firmware_tools.physics import support as support_mod
     from firmware_tools.recording.layout import PHYSICS_SUPPORT_VIEW
     from firmware_tools.recording.rerun import (
@@ -425,7 +425,11 @@ def test_physics_log_of_a_crawl_shows_the_group_in_the_air_and_the_support(tmp_p
         text_document,
     )
 
-    gait = crawl_gait(robot, "sprint")
+    # a crawl that rocks (the template before its parameters were searched: 20 % of its
+    # ticks outside), so both verdicts' colours are in one cycle's file
+    gait = crawl_gait(robot, "sprint", stride=0.06, reach=0.08, height=0.12, lift=0.015,
+                      max_shift=0.03, margin=0.025, order=("RL", "FL", "RR", "FR"),
+                      shape=CrawlShape(3, 6), hover=0.003)
     assert gait.phases.n_groups == 4
     sampled = []  # the sampler's own values each gait tick: (last, feet (4, 3), CG (3,))
     sample = support_mod.SupportSampler.sample

@@ -209,7 +209,10 @@ def test_zero_asks_on_a_terminal(monkeypatch, capsys, tmp_path, truth_file):
     assert "becomes invalid: recalibrate" in out.out and "not zeroed: nothing sent" in out.err
     assert not log.exists()
     assert main(["servos", "zero", "FL.q2", *virtual(truth_file, "--can-log", str(log))]) == 0
-    assert [sid for sid, kind in trace_frames(log) if kind == "zero"] == [2]
+    # one zero to id 2 (sent again if its answer was missed: the same position, the same
+    # zero), to no other servo
+    zeros = [sid for sid, kind in trace_frames(log) if kind == "zero"]
+    assert zeros and set(zeros) == {2} and len(zeros) <= 3
 
 
 def test_json_on_a_mixed_robot_gives_each_joints_protocol():

@@ -199,7 +199,7 @@ def test_optimise_robust_during_its_recheck(spawn, tmp_path, signals):
 
 @pytest.mark.parametrize("signals", [["-SIGINT"], ["-SIGINT", 0.2, "-SIGINT"]])
 def test_robustness(spawn, tmp_path, signals):
-    cli = spawn(["robustness", "sprint", "--cycles", "2", "--random", "8", "--tiny", "2",
+    cli = spawn(["robustness", "sprint-dynamic", "--cycles", "2", "--random", "8", "--tiny", "2",
                "--long", "4", "--workers", "2"], tmp_path)
     cli.wait_for("runs")
     press(cli, signals)
@@ -210,7 +210,7 @@ def test_robustness(spawn, tmp_path, signals):
 def test_robustness_on_a_local_dask_cluster(spawn, tmp_path):
     """Ctrl-C twice 0.2 s apart: the cluster's workers print no traceback and are gone."""
     pytest.importorskip("distributed")
-    cli = spawn(["robustness", "sprint", "--cycles", "2", "--random", "8", "--tiny", "2",
+    cli = spawn(["robustness", "sprint-dynamic", "--cycles", "2", "--random", "8", "--tiny", "2",
                  "--long", "4", "--workers", "2", "--cluster", "local"], tmp_path)
     cli.wait_for("runs")
     press(cli, ["-SIGINT", 0.2, "-SIGINT"])
@@ -253,14 +253,14 @@ def robot_folder(tmp_path_factory):
     root = tmp_path_factory.mktemp("signals")
     env = dict(os.environ, PYTHONPATH=str(REPO_ROOT), CI="1")
     for args, cwd in ((["init", "bot"], root), (["calibrate", "--bus", "virtual"], root / "bot"),
-                      (["upload", "sprint", "--force"], root / "bot")):
+                      (["upload", "sprint-dynamic", "--force"], root / "bot")):
         res = subprocess.run([sys.executable, "-m", "firmware_tools", *args], cwd=cwd, env=env,
                              capture_output=True, text=True, timeout=300)
         assert res.returncode == 0, res.stderr
     return root / "bot"
 
 
-RUN = ["run", "sprint", "--bus", "virtual", "--cycles", "30"]
+RUN = ["run", "sprint-dynamic", "--bus", "virtual", "--cycles", "30"]
 
 
 @pytest.mark.parametrize(("signals", "outcomes"), [
@@ -275,7 +275,7 @@ RUN = ["run", "sprint", "--bus", "virtual", "--cycles", "30"]
 def test_run_on_the_virtual_bus(spawn, robot_folder, signals, outcomes):
     """``run``'s exit code is its table's (docs/RUNTIME.md) whatever comes."""
     cli = spawn(RUN, robot_folder)
-    cli.wait_for("running 'sprint'")
+    cli.wait_for("running 'sprint-dynamic'")
     for s in signals:
         if s == "wait":
             cli.wait_for("stopping at the next point")
@@ -288,7 +288,7 @@ def test_run_on_the_virtual_bus(spawn, robot_folder, signals, outcomes):
 def test_run_ctrl_c_after_its_controlled_stop(spawn, robot_folder):
     """More Ctrl-C once the run has stopped (the summary printed): still exit 0."""
     cli = spawn(RUN, robot_folder)
-    cli.wait_for("running 'sprint'")
+    cli.wait_for("running 'sprint-dynamic'")
     cli.send(signal.SIGINT, group=True)
     cli.wait_for("controlled stop (Ctrl-C)")
     press(cli, ["-SIGINT", 0.05, "-SIGINT"])

@@ -143,6 +143,9 @@ def run(args: argparse.Namespace) -> int:
         if args.can_log:
             lines.append(f"CAN trace: {args.can_log}")
         _report("\n".join(lines))
+        # The code is decided: a signal from here on (this block's end included, before
+        # main settles) exits with it, not as an interrupted command (130).
+        _signals.settled(summary.exit_code)
     return summary.exit_code
 
 
