@@ -106,10 +106,20 @@ def exit_now(code: int = EXIT_INTERRUPTED) -> NoReturn:
     os._exit(code)
 
 
+_THREAD_HOOK = threading.excepthook
+
+
+def _quiet_thread_exit(args: threading.ExceptHookArgs) -> None:
+    """After a stop signal, a helper thread that dies of the shut-down it causes (a
+    process pool's manager finding its workers gone) says nothing: the command says what
+    happened in its one line (tests/test_signals.py: no traceback at any moment)."""
+
+
 def _on_signal(signum: int, frame: object) -> None:
     """The handler of the stop signals in every phase of :func:`main`."""
     st = _state
     name = signal.Signals(signum).name
+    threading.excepthook = _quiet_thread_exit  # the shut-down's threads: quiet
     st.count += 1
     st.first = st.first or name
     if st.hold:
@@ -178,6 +188,7 @@ def finish(old: dict[signal.Signals, Any] | None, program: bool) -> None:
         return
     _state.phase = "off"
     _restore(old)
+    threading.excepthook = _THREAD_HOOK  # an in-process caller gets its own back
 
 
 @contextlib.contextmanager
