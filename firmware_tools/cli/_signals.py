@@ -24,6 +24,7 @@ This module imports nothing heavy: ``main`` imports it before the command's modu
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import sys
@@ -120,6 +121,9 @@ def _on_signal(signum: int, frame: object) -> None:
     st = _state
     name = signal.Signals(signum).name
     threading.excepthook = _quiet_thread_exit  # the shut-down's threads: quiet
+    # ... and the event loop's too: a Dask client's gather cancelled by the stop ends its
+    # tasks with AllExit, which asyncio logs as "Task exception was never retrieved"
+    logging.getLogger("asyncio").setLevel(logging.CRITICAL)
     st.count += 1
     st.first = st.first or name
     if st.hold:
